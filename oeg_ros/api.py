@@ -1,0 +1,145 @@
+"""The package's front door: load a pair, check a plan, run a strategy, serialise.
+
+The CLI, the benchmark, the report and the explainer node all go through
+these functions, so they agree on what an answer is.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .errors import PlanError, PlannerError
+from .explicability import Mode, check_robot_plan
+from .features import check_pair
+from .model import Model, Step, check_steps
+from .narration import Narrator, Phrases
+from .planning import Oracle
+from .strategies import Reconciler, Result
+
+PathLike = str | os.PathLike[str]
+
+
+def load_pair(
+    robot_domain: PathLike,
+    robot_problem: PathLike,
+    human_domain: PathLike | None = None,
+    human_problem: PathLike | None = None,
+) -> tuple[Model, Model]:
+    """Load M^R and M^H; the human's files default to the robot's."""
+    from .pddl_io import load_model
+
+    robot = load_model(robot_domain, robot_problem)
+    human = load_model(human_domain or robot_domain, human_problem or robot_problem)
+    return check_pair(robot, human)
+
+
+def make_oracle(
+    planner: str = "symk",
+    timeout: float = 600.0,
+    jobs: int = 1,
+    progress: Callable[[Any], None] | None = None,
+    naive: bool = False,
+) -> Oracle:
+    from .pddl_io import UPBackend
+
+    return Oracle(
+        UPBackend(planner), timeout=timeout, jobs=jobs, progress=progress, use_cache=not naive, use_bounds=not naive
+    )
+
+
+def robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step] | None) -> tuple[tuple[Step, ...], int]:
+    """Return (π*, cost): the given plan checked valid and optimal in M^R, or a fresh optimal plan."""
+    if plan is not None:
+        check_steps(robot, plan)
+        return tuple(plan), check_robot_plan(oracle, robot, plan)
+    res = oracle.h(robot, robot.init)
+    if not res.solvable or res.plan is None or res.cost is None:
+        raise PlanError("the robot model M^R has no plan to its goal")
+    return res.plan, res.cost
+
+
+@dataclass
+class Run:
+    """One strategy run with what it cost."""
+
+    result: Result
+    wall_s: float
+    oracle: Oracle
+
+    def to_json(self, narrator: Narrator) -> dict[str, Any]:
+        return result_json(self.result, narrator, self.oracle, self.wall_s)
+
+
+def explain(
+    robot: Model,
+    human: Model,
+    strategy: str,
+    oracle: Oracle,
+    plan: Sequence[Step] | None = None,
+    mode: Mode | str = Mode.TIE_ROBUST,
+    progress: Callable[[str], None] | None = None,
+) -> Run:
+    """Run ``strategy`` for the robot plan (computed when not given)."""
+    start = time.monotonic()
+    steps, cost = robot_plan(oracle, robot, plan)
+    rec = Reconciler(robot, human, steps, oracle, Mode(mode), progress=progress)
+    try:
+        result = rec.run(strategy, cost)
+    except PlannerError as err:
+        raise err.with_context(f"strategy {strategy}") from None
+    return Run(result, time.monotonic() - start, oracle)
+
+
+def result_json(result: Result, narrator: Narrator, oracle: Oracle, wall_s: float) -> dict[str, Any]:
+    """Return the JSON object of ``oeg explain --json`` (the CLI contract)."""
+    plan = result.plan
+    return {
+        "strategy": result.strategy,
+        "explicability": result.mode.value,
+        "plan": [s.to_json(i) for i, s in enumerate(plan)],
+        "plan_cost": result.plan_cost,
+        "explanations": [
+            {
+                "step": part.step,
+                "features": [c.to_json() for c in part.changes],
+                "text": narrator.sentence(part.changes, plan[part.step] if part.step < len(plan) else None),
+            }
+            for part in result.parts
+        ],
+        "total_features": result.total_features,
+        "stats": {
+            "planner_calls": oracle.stats.planner_calls,
+            "cache_hits": oracle.stats.cache_hits + oracle.stats.bound_hits,
+            "wall_s": round(wall_s, 3),
+        },
+    }
+
+
+def transcript(data: dict[str, Any]) -> str:
+    """Render the JSON result as a transcript a person can read."""
+    lines = [f"strategy: {data['strategy']} ({data.get('explicability', 'tie-robust')})",
+             f"robot plan ({len(data['plan'])} steps, cost {data['plan_cost']}):"]
+    by_step = {e["step"]: e for e in data["explanations"]}
+    for st in data["plan"]:
+        e = by_step.get(st["index"])
+        if e is not None:
+            lines.append(f"  >> {e['text']}")
+        lines.append(f"  {st['index']:>3}. ({' '.join([st['action'], *st['args']])})")
+    end = by_step.get(len(data["plan"]))
+    if end is not None:
+        lines.append(f"  >> {end['text']}")
+    lines.append("  done.")
+    s = data["stats"]
+    lines.append(
+        f"explanations: {len(data['explanations'])}, features: {data['total_features']}, "
+        f"planner calls: {s['planner_calls']}, cache hits: {s['cache_hits']}, wall: {s['wall_s']:.1f} s"
+    )
+    return "\n".join(lines)
+
+
+def load_phrases(path: PathLike | None) -> Phrases:
+    return Phrases.load(path)

@@ -1,0 +1,188 @@
+"""``oeg bench``: planner calls, cache hits and wall time per problem and strategy.
+
+Figures, not a timed test: each strategy gets a fresh oracle, so its planner
+calls are its own; the robot's single optimal planning call is timed apart,
+as the yardstick the stretch target compares against.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import OegError, PlannerError
+from .explicability import Mode
+from .model import Model, Step
+
+DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
+
+
+def shared_rovers() -> Path:
+    """Return ../shared/data/rovers (or $OEG_ROVERS_DIR) next to the checkout."""
+    env = os.environ.get("OEG_ROVERS_DIR")
+    return Path(env) if env else DEFAULT_DATA
+
+
+def problem_file(data: Path, name: str) -> Path:
+    """Map p01 to the authors' oeg-p01.pddl where present, else pNN.pddl."""
+    for cand in (data / f"oeg-{name}.pddl", data / f"{name}.pddl", data / name):
+        if cand.is_file():
+            return cand
+    return data / f"{name}.pddl"
+
+
+def expand_problems(spec: str) -> list[str]:
+    """Expand ``p01..p10`` or ``p01,p03`` into problem names."""
+    out: list[str] = []
+    for part in spec.split(","):
+        part = part.strip()
+        if ".." in part:
+            a, b = part.split("..")
+            lo, hi = int(a.lstrip("p")), int(b.lstrip("p"))
+            out.extend(f"p{i:02d}" for i in range(lo, hi + 1))
+        elif part:
+            out.append(part)
+    return out
+
+
+@dataclass
+class Row:
+    problem: str
+    strategy: str
+    mode: str
+    status: str  # "ok", "timeout" or "error: ..."
+    plan_length: int = 0
+    parts: int = 0
+    total: int = 0
+    largest: int = 0
+    mean: float = 0.0
+    planner_calls: int = 0
+    cache_hits: int = 0
+    wall_s: float = 0.0
+    steps: tuple[int, ...] = ()
+
+
+def run_strategy(
+    problem: str,
+    robot: Model,
+    human: Model,
+    plan: tuple[Step, ...],
+    cost: int,
+    strategy: str,
+    *,
+    planner: str = "symk",
+    timeout: float = 600.0,
+    mode: Mode = Mode.TIE_ROBUST,
+    jobs: int = 1,
+    naive: bool = False,
+    progress: Any = None,
+) -> Row:
+    """Run one strategy with a fresh oracle under a per-run time budget."""
+    from .api import make_oracle
+    from .strategies import Reconciler
+
+    oracle = make_oracle(planner, timeout, jobs, naive=naive)
+    start = time.monotonic()
+    oracle.deadline = start + timeout
+    rec = Reconciler(robot, human, plan, oracle, mode, progress=progress, prune=not naive)
+    try:
+        res = rec.run(strategy, cost)
+    except PlannerError as err:
+        status = "timeout" if err.timeout else f"error: {err}"
+        return Row(problem, strategy, mode.value, status, len(plan), planner_calls=oracle.stats.planner_calls,
+                   cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start)
+    sizes = [len(p.changes) for p in res.parts]
+    return Row(
+        problem, strategy, mode.value, "ok", len(plan), len(sizes), sum(sizes), max(sizes, default=0),
+        round(sum(sizes) / len(sizes), 2) if sizes else 0.0, oracle.stats.planner_calls,
+        oracle.stats.cache_hits + oracle.stats.bound_hits, round(time.monotonic() - start, 2),
+        tuple(p.step for p in res.parts),
+    )
+
+
+def robot_call(robot: Model, planner: str, timeout: float) -> tuple[tuple[Step, ...], int, float]:
+    """Return the robot's optimal plan, its cost, and the time of that single call."""
+    from .api import make_oracle, robot_plan
+
+    oracle = make_oracle(planner, timeout)
+    start = time.monotonic()
+    plan, cost = robot_plan(oracle, robot, None)
+    return plan, cost, time.monotonic() - start
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("bench", help="benchmark the strategies on the authors' rover pair")
+    p.add_argument("--data", default=None, help="rover data folder (default ../shared/data/rovers)")
+    p.add_argument("--robot-domain", default="oeg-robot-domain.pddl")
+    p.add_argument("--human-domain", default="human-domain-H.pddl")
+    p.add_argument("--problems", default="p01..p10")
+    p.add_argument("--strategies", default="oeg,oeg-minimal,mce")
+    p.add_argument("--explicability", choices=["tie-robust", "plan"], default="tie-robust")
+    p.add_argument("--planner", choices=["symk", "fd"], default="symk")
+    p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
+    p.add_argument("--json", help="also write the rows to this JSON file")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from .api import load_pair
+
+    data = Path(args.data) if args.data else shared_rovers()
+    if not data.is_dir():
+        print(f"oeg bench: rover data not found at {data} (set --data or OEG_ROVERS_DIR)", file=sys.stderr)
+        return 3
+    mode = Mode(args.explicability)
+    strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
+    rows: list[Row] = []
+    header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
+              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}")
+    print(header, flush=True)
+    t0 = time.monotonic()
+    for name in expand_problems(args.problems):
+        pfile = problem_file(data, name)
+        try:
+            robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
+            plan, cost, robot_s = robot_call(robot, args.planner, args.timeout)
+        except OegError as err:
+            print(f"{name:<8}error: {err}", flush=True)
+            continue
+        todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if args.naive else [])
+        for strategy, naive in todo:
+            label = strategy + (" naive" if naive else "")
+            print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
+            row = run_strategy(name, robot, human, plan, cost, strategy, planner=args.planner,
+                               timeout=args.timeout, mode=mode, jobs=args.jobs, naive=naive)
+            if naive:
+                row.strategy = "naive-min"
+            rows.append(row)
+            ratio = row.wall_s / robot_s if robot_s else 0.0
+            print(f"{name:<8}{row.strategy:<14}{row.status[:8]:<9}{row.plan_length:>4}{row.parts:>6}{row.total:>6}"
+                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{robot_s:>9.2f}"
+                  f"{ratio:>8.1f}", flush=True)
+    if args.naive:
+        _print_ratios(rows)
+    if args.json:
+        Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
+    return 0
+
+
+def _print_ratios(rows: list[Row]) -> None:
+    print("\nnaive / ours (planner calls, wall time):")
+    by = {(r.problem, r.strategy): r for r in rows}
+    for (prob, strat), naive in sorted(by.items()):
+        if strat != "naive-min":
+            continue
+        for ours in ("oeg-minimal", "oeg"):
+            r = by.get((prob, ours))
+            if r and r.planner_calls and r.wall_s:
+                print(f"  {prob} vs {ours:<12} calls {naive.planner_calls}/{r.planner_calls} = "
+                      f"{naive.planner_calls / r.planner_calls:5.1f}x   wall {naive.wall_s:.1f}/{r.wall_s:.1f} = "
+                      f"{naive.wall_s / r.wall_s:5.1f}x")

@@ -1,0 +1,110 @@
+"""Explicability of one step of the robot's plan in a human model (SEMANTICS.md).
+
+A step is explicable when it starts *some* optimal continuation of what the
+human has seen (tie-robust, the default), or, in the paper-faithful ``plan``
+mode, when the planner's own plan from there starts with it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from enum import Enum
+
+from .errors import PlanError
+from .model import Model, State, Step, forced_states, validate
+from .planning import Oracle
+
+
+class Mode(str, Enum):
+    TIE_ROBUST = "tie-robust"
+    PLAN = "plan"
+
+
+class Judge:
+    """Decide explicability of the steps of one robot plan, memoising per model.
+
+    Step indices are 0-based; index ``len(plan)`` is the end of the plan
+    ("after the last action"), explicable iff the goal of the model holds.
+    """
+
+    def __init__(self, oracle: Oracle, plan: Sequence[Step], mode: Mode = Mode.TIE_ROBUST) -> None:
+        self.oracle = oracle
+        self.plan = tuple(plan)
+        self.mode = Mode(mode)
+        self._states: dict[object, list[State]] = {}
+        self._memo: dict[tuple[object, int], bool] = {}
+
+    @property
+    def n(self) -> int:
+        return len(self.plan)
+
+    def states(self, model: Model) -> list[State]:
+        key = (model.actions, model.init)
+        if key not in self._states:
+            self._states[key] = forced_states(model, self.plan)
+        return self._states[key]
+
+    def explicable(self, model: Model, k: int) -> bool:
+        key = ((model.actions, model.init, model.goal), k)
+        if key not in self._memo:
+            self._memo[key] = self._explicable(model, k)
+        return self._memo[key]
+
+    def first_inexplicable(self, model: Model, start: int = 0, stop: int | None = None) -> int | None:
+        """Return the first step in ``start..stop`` (inclusive, default the end) not explicable."""
+        last = self.n if stop is None else stop
+        for k in range(start, last + 1):
+            if not self.explicable(model, k):
+                return k
+        return None
+
+    def _explicable(self, model: Model, k: int) -> bool:
+        states = self.states(model)
+        if k == self.n:
+            return model.goal <= states[k]
+        step = self.plan[k]
+        ga = model.ground(step)
+        if not ga.applicable(states[k]):
+            return False
+        if self.mode is Mode.PLAN:
+            ret = self.oracle.returned_plan(model, states[k])
+            return bool(ret.solvable and ret.plan and ret.plan[0] == step)
+        here = self.oracle.h(model, states[k], hints=[self.plan[k:]])
+        if not here.solvable:
+            return False
+        assert here.plan is not None and here.cost is not None
+        if here.plan and here.plan[0] == step:
+            # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
+            return True
+        after = self.oracle.h(model, states[k + 1], hints=[self.plan[k + 1 :]])
+        return after.solvable and after.cost is not None and ga.cost + after.cost == here.cost
+
+    def plan_optimal(self, model: Model) -> bool:
+        """Tell whether the robot plan is valid and optimal in ``model`` (mode-aware)."""
+        v = validate(model, self.plan)
+        if not v.valid:
+            return False
+        if self.mode is Mode.PLAN:
+            ret = self.oracle.returned_plan(model, model.init)
+            return ret.solvable and ret.plan == self.plan
+        best = self.oracle.h(model, model.init, hints=[self.plan])
+        return best.solvable and best.cost == v.cost
+
+
+def check_robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step]) -> int:
+    """Return the plan's cost; raise PlanError unless it is valid and optimal in M^R."""
+    v = validate(robot, plan)
+    if v.failed_step is not None:
+        missing = " ".join("(" + " ".join(a) + ")" for a in sorted(v.missing))
+        raise PlanError(
+            f"robot plan is invalid in M^R: step {v.failed_step} {plan[v.failed_step].text()} "
+            f"needs {missing}"
+        )
+    if not v.goal_reached:
+        raise PlanError("robot plan is invalid in M^R: it does not reach the goal")
+    best = oracle.h(robot, robot.init, hints=[plan])
+    if not best.solvable or best.cost is None:
+        raise PlanError("robot model M^R has no plan")
+    if best.cost < v.cost:
+        raise PlanError(f"robot plan is not optimal in M^R: it costs {v.cost}, the optimal cost is {best.cost}")
+    return v.cost

@@ -1,0 +1,226 @@
+"""Features Γ(M), differences Δ and unit changes (SEMANTICS.md, "Models and features").
+
+A :class:`Change` is a frozen value: usable in sets, as a cache key, and
+round-tripped through the JSON form that travels on ``/explanation``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, replace
+from enum import Enum
+from typing import Any
+
+from .errors import MessageError, ModelError
+from .model import ActionSchema, Atom, Model, atom_text, parse_atom
+
+
+class Kind(str, Enum):
+    PRECONDITION = "precondition"
+    NEGATIVE_PRECONDITION = "negative_precondition"
+    ADD_EFFECT = "add_effect"
+    DELETE_EFFECT = "delete_effect"
+    INIT = "init"
+    GOAL = "goal"
+    COST = "cost"
+
+
+_ACTION_KINDS = {Kind.PRECONDITION, Kind.NEGATIVE_PRECONDITION, Kind.ADD_EFFECT, Kind.DELETE_EFFECT}
+_FIELD = {
+    Kind.PRECONDITION: "pre",
+    Kind.NEGATIVE_PRECONDITION: "neg_pre",
+    Kind.ADD_EFFECT: "add",
+    Kind.DELETE_EFFECT: "delete",
+}
+
+
+@dataclass(frozen=True, order=True)
+class Feature:
+    """One unit fact about a model; ``value`` is used only by ``cost``."""
+
+    kind: Kind
+    action: str | None
+    atom: Atom | None
+    value: int | None = None
+
+    def atom_str(self) -> str | None:
+        return None if self.atom is None else atom_text(self.atom)
+
+
+@dataclass(frozen=True)
+class Change:
+    """Add a feature of M^R to M^H, or remove a feature of M^H that M^R lacks."""
+
+    feature: Feature
+    change: str  # "add" | "remove"
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "kind": self.feature.kind.value,
+            "action": self.feature.action,
+            "atom": self.feature.atom_str(),
+            "change": self.change,
+        }
+        if self.feature.kind is Kind.COST:
+            out["value"] = self.feature.value
+        return out
+
+    @property
+    def key(self) -> str:
+        """Sorted JSON text: the deterministic tie-breaker of SEMANTICS.md."""
+        return json.dumps(self.to_json(), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Change:
+        try:
+            kind = Kind(data["kind"])
+            change = data["change"]
+            if change not in ("add", "remove"):
+                raise ValueError(f"change must be 'add' or 'remove', not {change!r}")
+            action = data.get("action")
+            atom_s = data.get("atom")
+            atom = None if atom_s is None else parse_atom(str(atom_s))
+            value = data.get("value")
+            if kind in _ACTION_KINDS | {Kind.COST} and not action:
+                raise ValueError(f"{kind.value} change needs an action")
+            if kind is not Kind.COST and atom is None:
+                raise ValueError(f"{kind.value} change needs an atom")
+            if kind is Kind.COST and not isinstance(value, int):
+                raise ValueError("cost change needs an integer value")
+        except (KeyError, ValueError, TypeError) as err:
+            raise MessageError(f"malformed change {dict(data)!r}: {err}") from None
+        feat = Feature(kind, str(action).lower() if action else None, atom, value if kind is Kind.COST else None)
+        return cls(feat, change)
+
+
+def gamma(model: Model) -> frozenset[Feature]:
+    """Return Γ(M), the set of unit features of ``model``."""
+    out: set[Feature] = set()
+    for a in model.actions:
+        for kind, attr in _FIELD.items():
+            out.update(Feature(kind, a.name, at) for at in getattr(a, attr))
+        if model.has_costs:
+            out.add(Feature(Kind.COST, a.name, None, a.cost))
+    out.update(Feature(Kind.INIT, None, at) for at in model.init)
+    out.update(Feature(Kind.GOAL, None, at) for at in model.goal)
+    return frozenset(out)
+
+
+def delta(robot: Model, human: Model) -> tuple[Change, ...]:
+    """Return Δ as changes to apply to M^H, sorted by their JSON text."""
+    gr, gh = gamma(robot), gamma(human)
+    changes = [Change(f, "add") for f in gr - gh] + [Change(f, "remove") for f in gh - gr]
+    return tuple(sorted(changes, key=lambda c: c.key))
+
+
+def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
+    """Return ``model`` + changes as a new model; ``model`` is not mutated.
+
+    Removals go first so that a cost change pair (remove old, add new) lands
+    on the new value whatever order the caller lists them in.
+    """
+    ordered = sorted(changes, key=lambda c: c.change != "remove")
+    if not ordered:
+        return model
+    actions = {a.name: a for a in model.actions}
+    init, goal = set(model.init), set(model.goal)
+    has_costs = model.has_costs
+    for ch in ordered:
+        f, adding = ch.feature, ch.change == "add"
+        if f.kind in _ACTION_KINDS or f.kind is Kind.COST:
+            if f.action not in actions:
+                raise ModelError(f"change names unknown action {f.action!r}")
+            a = actions[f.action]
+            if f.kind is Kind.COST:
+                assert f.value is not None
+                if adding:
+                    actions[a.name] = replace(a, cost=f.value)
+                    has_costs = True
+                elif a.cost == f.value:
+                    actions[a.name] = replace(a, cost=1)
+                continue
+            assert f.atom is not None
+            attr = _FIELD[f.kind]
+            cur: frozenset[Atom] = getattr(a, attr)
+            new = cur | {f.atom} if adding else cur - {f.atom}
+            actions[a.name] = replace(a, **{attr: new})
+        else:
+            assert f.atom is not None
+            target = init if f.kind is Kind.INIT else goal
+            (target.add if adding else target.discard)(f.atom)
+    return replace(
+        model,
+        actions=tuple(actions[a.name] for a in model.actions),
+        init=frozenset(init),
+        goal=frozenset(goal),
+        has_costs=has_costs,
+    )
+
+
+def is_vacuous(change: Change, robot: Model, human: Model) -> bool:
+    """Tell whether a change alters no transition in any model between M^H and M^R.
+
+    A delete effect of an atom that the same action adds in both models is
+    undone by that add (deletes first, then adds), so stating it never helps.
+    """
+    f = change.feature
+    if f.kind is not Kind.DELETE_EFFECT or f.action is None:
+        return False
+    ra: ActionSchema = robot.action_map[f.action]
+    ha: ActionSchema = human.action_map[f.action]
+    return f.atom in ra.add and f.atom in ha.add
+
+
+def mentions(change: Change, action: str | None) -> bool:
+    return action is not None and change.feature.action == action
+
+
+def check_pair(robot: Model, human: Model) -> tuple[Model, Model]:
+    """Check the robot/human pair agrees on objects and action signatures.
+
+    Return both models with the union of predicate declarations and a common
+    cost setting, so that any model between them can be written out as PDDL.
+    """
+    ro, ho = dict(robot.objects), dict(human.objects)
+    if ro != ho:
+        only_r = sorted(set(ro) - set(ho))
+        only_h = sorted(set(ho) - set(ro))
+        typed = sorted(o for o in set(ro) & set(ho) if ro[o] != ho[o])
+        parts = []
+        if only_r:
+            parts.append(f"only the robot model has objects {', '.join(only_r)}")
+        if only_h:
+            parts.append(f"only the human model has objects {', '.join(only_h)}")
+        if typed:
+            parts.append(f"objects typed differently: {', '.join(typed)}")
+        raise ModelError("robot and human models have different objects: " + "; ".join(parts))
+    ra = {a.name: a.params for a in robot.actions}
+    ha = {a.name: a.params for a in human.actions}
+    if set(ra) != set(ha):
+        raise ModelError(
+            "robot and human models have different actions: "
+            f"robot only {sorted(set(ra) - set(ha))}, human only {sorted(set(ha) - set(ra))}"
+        )
+    for name in sorted(ra):
+        if ra[name] != ha[name]:
+            raise ModelError(
+                f"action {name} has different parameters: robot {_params(ra[name])}, human {_params(ha[name])}"
+            )
+    if dict(robot.types) != dict(human.types):
+        raise ModelError("robot and human models declare different types")
+    preds = dict(robot.predicates)
+    for name, sig in human.predicates:
+        if name in preds and preds[name] != sig:
+            raise ModelError(f"predicate {name} has different arguments in the two models")
+        preds.setdefault(name, sig)
+    merged = tuple(sorted(preds.items()))
+    costs = robot.has_costs or human.has_costs
+    return (
+        replace(robot, predicates=merged, has_costs=costs),
+        replace(human, predicates=merged, has_costs=costs),
+    )
+
+
+def _params(params: tuple[tuple[str, str], ...]) -> str:
+    return "(" + " ".join(f"{p} - {t}" for p, t in params) + ")"

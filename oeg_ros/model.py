@@ -1,0 +1,223 @@
+"""Pure STRIPS model: lifted action schemas, ground steps and progression.
+
+Atoms are tuples ``(predicate, arg, ...)``; lifted arguments start with ``?``.
+Everything here is frozen and hashable so that models, states and plans can be
+cache keys. No planner and no PDDL parser is imported: those live in
+:mod:`oeg_ros.pddl_io`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+from .errors import PlanError
+
+Atom = tuple[str, ...]
+State = frozenset[Atom]
+
+
+def atom_text(atom: Atom) -> str:
+    """Render an atom as PDDL text with single spaces, e.g. ``(at rover0 wp1)``."""
+    return "(" + " ".join(atom) + ")"
+
+
+def parse_atom(text: str) -> Atom:
+    """Parse ``(pred a b)`` into an atom tuple; names are lowercased."""
+    body = text.strip()
+    if not (body.startswith("(") and body.endswith(")")):
+        raise ValueError(f"not an atom: {text!r}")
+    parts = body[1:-1].split()
+    if not parts:
+        raise ValueError(f"empty atom: {text!r}")
+    return tuple(p.lower() for p in parts)
+
+
+@dataclass(frozen=True)
+class ActionSchema:
+    """A lifted action: parameter names carry their ``?`` prefix."""
+
+    name: str
+    params: tuple[tuple[str, str], ...]  # (?name, type)
+    pre: frozenset[Atom] = frozenset()
+    neg_pre: frozenset[Atom] = frozenset()
+    add: frozenset[Atom] = frozenset()
+    delete: frozenset[Atom] = frozenset()
+    cost: int = 1
+
+    @property
+    def signature(self) -> tuple[str, tuple[str, ...]]:
+        return self.name, tuple(t for _, t in self.params)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One ground action of a plan, as the robot executes it."""
+
+    action: str
+    args: tuple[str, ...]
+
+    def text(self) -> str:
+        return atom_text((self.action, *self.args))
+
+    def to_json(self, index: int) -> dict[str, object]:
+        return {"index": index, "action": self.action, "args": list(self.args)}
+
+
+@dataclass(frozen=True)
+class GroundAction:
+    pre: frozenset[Atom]
+    neg_pre: frozenset[Atom]
+    add: frozenset[Atom]
+    delete: frozenset[Atom]
+    cost: int
+
+    def applicable(self, state: State) -> bool:
+        return self.pre <= state and not (self.neg_pre & state)
+
+    def apply(self, state: State) -> State:
+        # PDDL semantics: deletes first, then adds.
+        return (state - self.delete) | self.add
+
+
+@dataclass(frozen=True)
+class Model:
+    """A planning model M = (F, A, I, G): one domain plus one problem."""
+
+    domain: str
+    problem: str
+    types: tuple[tuple[str, str | None], ...]
+    predicates: tuple[tuple[str, tuple[str, ...]], ...]  # name, argument types
+    objects: tuple[tuple[str, str], ...]
+    actions: tuple[ActionSchema, ...]
+    init: State
+    goal: frozenset[Atom]
+    has_costs: bool = False
+    source: str = field(default="", compare=False)
+
+    @cached_property
+    def action_map(self) -> dict[str, ActionSchema]:
+        return {a.name: a for a in self.actions}
+
+    @cached_property
+    def uses_negation(self) -> bool:
+        return any(a.neg_pre for a in self.actions)
+
+    def action(self, name: str) -> ActionSchema:
+        try:
+            return self.action_map[name]
+        except KeyError:
+            raise PlanError(f"unknown action {name!r}") from None
+
+    def ground(self, step: Step) -> GroundAction:
+        return _ground(self, step)
+
+    def with_init(self, state: Iterable[Atom]) -> Model:
+        return replace(self, init=frozenset(state))
+
+    def with_actions(self, actions: Sequence[ActionSchema]) -> Model:
+        return replace(self, actions=tuple(actions))
+
+
+def _ground(model: Model, step: Step) -> GroundAction:
+    schema = model.action(step.action)
+    if len(schema.params) != len(step.args):
+        raise PlanError(
+            f"{step.text()}: {step.action} takes {len(schema.params)} arguments, got {len(step.args)}"
+        )
+    binding = {p: a for (p, _), a in zip(schema.params, step.args)}
+
+    def sub(atoms: frozenset[Atom]) -> frozenset[Atom]:
+        return frozenset((at[0], *(binding.get(x, x) for x in at[1:])) for at in atoms)
+
+    return GroundAction(sub(schema.pre), sub(schema.neg_pre), sub(schema.add), sub(schema.delete), schema.cost)
+
+
+def forced_states(model: Model, plan: Sequence[Step]) -> list[State]:
+    """Return s_0..s_n: the plan's effects in ``model`` applied without checking preconditions.
+
+    The human has *seen* the prefix happen, so its preconditions are not
+    checked (SEMANTICS.md, "prefix forced").
+    """
+    states = [model.init]
+    for step in plan:
+        states.append(model.ground(step).apply(states[-1]))
+    return states
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Outcome of simulating a plan: valid iff ``failed_step`` is None and the goal holds."""
+
+    cost: int
+    failed_step: int | None
+    missing: frozenset[Atom]
+    goal_reached: bool
+
+    @property
+    def valid(self) -> bool:
+        return self.failed_step is None and self.goal_reached
+
+
+def validate(model: Model, plan: Sequence[Step], start: State | None = None) -> Validation:
+    """Simulate ``plan`` in ``model`` from ``start`` (default I) with preconditions checked."""
+    state = model.init if start is None else start
+    cost = 0
+    for i, step in enumerate(plan):
+        ga = model.ground(step)
+        if not ga.applicable(state):
+            return Validation(cost, i, (ga.pre - state) | (ga.neg_pre & state), False)
+        state = ga.apply(state)
+        cost += ga.cost
+    return Validation(cost, None, frozenset(), model.goal <= state)
+
+
+def plan_cost(model: Model, plan: Sequence[Step]) -> int:
+    return sum(model.action(s.action).cost for s in plan)
+
+
+def check_steps(model: Model, plan: Sequence[Step]) -> None:
+    """Raise PlanError unless every step names a known action, arity and objects."""
+    objects = {o for o, _ in model.objects}
+    for i, step in enumerate(plan):
+        try:
+            schema = model.action(step.action)
+        except PlanError as err:
+            raise err.with_context(f"plan step {i}") from None
+        if len(schema.params) != len(step.args):
+            raise PlanError(
+                f"plan step {i} {step.text()}: {step.action} takes {len(schema.params)} arguments"
+            )
+        unknown = [a for a in step.args if a not in objects]
+        if unknown:
+            raise PlanError(f"plan step {i} {step.text()}: unknown object(s) {', '.join(unknown)}")
+
+
+def parse_plan(text: str, source: str = "<plan>") -> tuple[Step, ...]:
+    """Parse the IPC plan format: one ``(action arg ...)`` per line, ``;`` comments."""
+    steps = []
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        line = raw.split(";", 1)[0].strip()
+        if not line:
+            continue
+        # Some planners prefix "0: " time stamps or suffix "[1]" durations.
+        if ":" in line and line.split(":", 1)[0].replace(".", "").strip().isdigit():
+            line = line.split(":", 1)[1].strip()
+        if "[" in line:
+            line = line.split("[", 1)[0].strip()
+        try:
+            atom = parse_atom(line)
+        except ValueError:
+            raise PlanError(f"line {lineno}: expected '(action arg ...)', got {raw.strip()!r}", context=source) from None
+        steps.append(Step(atom[0], atom[1:]))
+    return tuple(steps)
+
+
+def read_plan(path: str) -> tuple[Step, ...]:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as err:
+        raise PlanError(f"cannot read plan file: {err.strerror}", context=path) from None
+    return parse_plan(text, path)

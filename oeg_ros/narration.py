@@ -1,0 +1,123 @@
+"""Plain-English sentences for sub-explanations.
+
+A generic template works for any domain. A YAML phrase file can make it
+read naturally::
+
+    actions:
+      take_image: "take the image of {?o} with {?i}"
+    predicates:
+      calibrated: "{0} is calibrated for {1}"
+
+Action phrases name the action's own parameters (``{?o}``); predicate
+phrases take the atom's arguments by position (``{0}``). Arguments of the
+action the explanation precedes are bound to the objects it is executed
+with; others read as "a <type>".
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import ModelError
+from .features import Change, Kind
+from .model import Atom, Model, Step
+
+_SLOT = re.compile(r"\{(\?[\w-]+|\d+)\}")
+
+
+@dataclass(frozen=True)
+class Phrases:
+    actions: Mapping[str, str] = field(default_factory=dict)
+    predicates: Mapping[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def load(cls, path: str | Path | None) -> Phrases:
+        """Read a phrase file; ``None`` or an empty path gives the generic templates."""
+        if not path:
+            return cls()
+        import yaml
+
+        p = Path(path)
+        try:
+            data = yaml.safe_load(p.read_text()) or {}
+        except OSError as err:
+            raise ModelError(f"cannot read phrase file: {err.strerror}", context=str(p)) from None
+        except yaml.YAMLError as err:
+            raise ModelError(f"phrase file is not valid YAML: {err}", context=str(p)) from None
+        if not isinstance(data, dict):
+            raise ModelError("phrase file must map 'actions' and 'predicates' to phrases", context=str(p))
+        acts, preds = data.get("actions") or {}, data.get("predicates") or {}
+        if not isinstance(acts, dict) or not isinstance(preds, dict):
+            raise ModelError("'actions' and 'predicates' must be mappings", context=str(p))
+        return cls({str(k).lower(): str(v) for k, v in acts.items()}, {str(k).lower(): str(v) for k, v in preds.items()})
+
+
+class Narrator:
+    """Turn changes into a sentence said just before a given plan step."""
+
+    def __init__(self, model: Model, phrases: Phrases | None = None) -> None:
+        self.model = model
+        self.phrases = phrases or Phrases()
+
+    def sentence(self, changes: Sequence[Change], step: Step | None) -> str:
+        """Return one sentence: the step it precedes, then each change bound to that step."""
+        if step is None:
+            lead = "Before I report that I am done"
+        else:
+            lead = f"Before I {self.action_phrase(step)}"
+        clauses = [self.clause(c, step) for c in changes]
+        return f"{lead}: " + "; ".join(clauses) + "."
+
+    def action_phrase(self, step: Step) -> str:
+        schema = self.model.action(step.action)
+        binding = {p: a for (p, _), a in zip(schema.params, step.args)}
+        template = self.phrases.actions.get(step.action)
+        if template is None:
+            return f"{step.action.replace('_', ' ')} ({', '.join(step.args)})" if step.args else step.action
+        return _SLOT.sub(lambda m: binding.get(m.group(1), m.group(1)), template)
+
+    def _bind(self, atom: Atom, action: str | None, step: Step | None) -> list[str]:
+        binding: dict[str, str] = {}
+        types: dict[str, str] = {}
+        if action is not None:
+            schema = self.model.action(action)
+            types = dict(schema.params)
+            if step is not None and step.action == action:
+                binding = {p: a for (p, _), a in zip(schema.params, step.args)}
+        return [binding.get(x, f"a {types.get(x, 'thing')}" if x.startswith("?") else x) for x in atom[1:]]
+
+    def statement(self, atom: Atom, action: str | None, step: Step | None) -> str:
+        args = self._bind(atom, action, step)
+        template = self.phrases.predicates.get(atom[0])
+        if template is None:
+            return f"{atom[0].replace('_', ' ')}({', '.join(args)})" if args else atom[0].replace("_", " ")
+        return _SLOT.sub(lambda m: args[int(m.group(1))] if m.group(1).isdigit() and int(m.group(1)) < len(args) else m.group(0), template)
+
+    def clause(self, change: Change, step: Step | None) -> str:
+        f, adding = change.feature, change.change == "add"
+        if f.kind is Kind.COST:
+            return f"{_verb(f.action)} costs {f.value}" if adding else f"{_verb(f.action)} does not cost {f.value}"
+        assert f.atom is not None
+        stmt = self.statement(f.atom, f.action, step)
+        own = step is not None and f.action == step.action
+        act = "this" if own else _verb(f.action)
+        if f.kind is Kind.PRECONDITION:
+            return f"{stmt} must hold first" if adding and own else (
+                f"{act} can only be done when {stmt}" if adding else f"{act} does not need {stmt}"
+            )
+        if f.kind is Kind.NEGATIVE_PRECONDITION:
+            return f"{act} can only be done when not {stmt}" if adding else f"{act} can be done even when {stmt}"
+        if f.kind is Kind.ADD_EFFECT:
+            return f"{act} makes {stmt} true" if adding else f"{act} does not make {stmt} true"
+        if f.kind is Kind.DELETE_EFFECT:
+            return f"{act} makes {stmt} no longer true" if adding else f"{act} leaves {stmt} as it is"
+        if f.kind is Kind.INIT:
+            return f"at the start, {stmt} was already true" if adding else f"at the start, {stmt} was not true"
+        return f"the mission also requires that {stmt}" if adding else f"the mission does not require that {stmt}"
+
+
+def _verb(action: str | None) -> str:
+    return (action or "").replace("_", " ")

@@ -1,0 +1,282 @@
+"""The one module that talks to unified-planning: reading PDDL and running planners.
+
+Models are converted at the border into the frozen structures of
+:mod:`oeg_ros.model`; the rest of the package never sees a UP object.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .errors import ModelError
+from .model import ActionSchema, Atom, Model, State, Step
+from .planning import PlanResult, Status
+
+ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
+
+
+def _up() -> Any:
+    # Imported lazily: loading unified-planning costs ~0.5 s, and the
+    # message-only paths of the nodes never need it.
+    import unified_planning.shortcuts as shortcuts
+
+    shortcuts.get_environment().credits_stream = None
+    return shortcuts
+
+
+def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) -> Model:
+    """Read a PDDL domain and problem into a :class:`Model`, naming the file on any error."""
+    from unified_planning.io import PDDLReader
+
+    _up()
+    dpath, ppath = Path(domain), Path(problem)
+    for path, what in ((dpath, "domain"), (ppath, "problem")):
+        if not path.is_file():
+            raise ModelError(f"{what} file not found", context=str(path))
+    reader = PDDLReader()
+    try:
+        reader.parse_problem(str(dpath), None)
+    except Exception as err:  # noqa: BLE001 - the reader raises many kinds
+        raise ModelError(f"cannot parse PDDL domain: {_one_line(err)}", context=str(dpath)) from err
+    try:
+        up_problem = PDDLReader().parse_problem(str(dpath), str(ppath))
+    except Exception as err:  # noqa: BLE001
+        raise ModelError(f"cannot parse PDDL problem: {_one_line(err)}", context=str(ppath)) from err
+    try:
+        return _from_up(up_problem, source=f"{dpath} + {ppath}")
+    except ModelError as err:
+        raise err.with_context(f"{dpath} + {ppath}") from None
+
+
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    return text[:300]
+
+
+def _atom(exp: Any, where: str) -> Atom:
+    if not exp.is_fluent_exp():
+        raise ModelError(f"{where}: unsupported expression {exp} (only STRIPS atoms are supported)")
+    args: list[str] = []
+    for arg in exp.args:
+        if arg.is_parameter_exp():
+            args.append("?" + arg.parameter().name.lower())
+        elif arg.is_object_exp():
+            args.append(arg.object().name.lower())
+        else:
+            raise ModelError(f"{where}: unsupported argument {arg}")
+    return (exp.fluent().name.lower(), *args)
+
+
+def _conjuncts(exp: Any) -> list[Any]:
+    return [a for c in exp.args for a in _conjuncts(c)] if exp.is_and() else [exp]
+
+
+def _from_up(p: Any, source: str) -> Model:
+    types = tuple(
+        (t.name.lower(), t.father.name.lower() if t.father is not None else None) for t in p.user_types
+    )
+    preds = []
+    for f in p.fluents:
+        if not f.type.is_bool_type():
+            raise ModelError(f"numeric fluent {f.name} is not supported (only :action-costs)")
+        preds.append((f.name.lower(), tuple(par.type.name.lower() for par in f.signature)))
+    costs: dict[str, int] = {}
+    has_costs = False
+    for metric in p.quality_metrics:
+        if not metric.is_minimize_action_costs():
+            raise ModelError(f"unsupported metric {metric}")
+        has_costs = True
+        for action in p.actions:
+            c = metric.get_action_cost(action)
+            if c is None or not c.is_int_constant():
+                raise ModelError(f"action {action.name}: cost must be a constant integer")
+            costs[action.name.lower()] = int(c.constant_value())
+    actions = []
+    for a in p.actions:
+        name = a.name.lower()
+        where = f"action {name}"
+        if not hasattr(a, "effects") or not hasattr(a, "preconditions"):
+            raise ModelError(f"{where}: only instantaneous actions are supported")
+        pre: set[Atom] = set()
+        neg: set[Atom] = set()
+        for cond in (c for top in a.preconditions for c in _conjuncts(top)):
+            if cond.is_not():
+                neg.add(_atom(cond.arg(0), where))
+            elif cond.is_true():
+                continue
+            else:
+                pre.add(_atom(cond, where))
+        add: set[Atom] = set()
+        dele: set[Atom] = set()
+        for eff in a.effects:
+            if eff.is_conditional() or eff.is_forall() or not eff.is_assignment():
+                raise ModelError(f"{where}: conditional, universal or numeric effects are not supported")
+            target = add if eff.value.is_true() else dele
+            target.add(_atom(eff.fluent, where))
+        params = tuple(("?" + par.name.lower(), par.type.name.lower()) for par in a.parameters)
+        actions.append(
+            ActionSchema(name, params, frozenset(pre), frozenset(neg), frozenset(add), frozenset(dele), costs.get(name, 1))
+        )
+    init = set()
+    for fexp, val in p.explicit_initial_values.items():
+        if val.is_true():
+            init.add(_atom(fexp, "init"))
+        elif not val.is_false():
+            raise ModelError(f"init: unsupported value {val} for {fexp}")
+    goal = set()
+    for g in (c for top in p.goals for c in _conjuncts(top)):
+        if g.is_not():
+            raise ModelError("goal: negative goals are not supported")
+        goal.add(_atom(g, "goal"))
+    objects = tuple((o.name.lower(), o.type.name.lower()) for o in p.all_objects)
+    domain_name = getattr(p, "name", "") or ""
+    return Model(
+        domain=domain_name.lower(),
+        problem=domain_name.lower(),
+        types=types,
+        predicates=tuple(sorted(preds)),
+        objects=objects,
+        actions=tuple(actions),
+        init=frozenset(init),
+        goal=frozenset(goal),
+        has_costs=has_costs,
+        source=source,
+    )
+
+
+class UPBackend:
+    """Solve (model, state) with a UP optimal engine; one environment per thread.
+
+    UP's expression manager is not safe to share across threads, so each
+    worker thread gets its own :class:`Environment` and its own engine.
+    """
+
+    def __init__(self, planner: str = "symk") -> None:
+        if planner not in ENGINES:
+            raise ModelError(f"unknown planner {planner!r}; choose one of {', '.join(ENGINES)}")
+        self.planner = planner
+        self.engine_name = ENGINES[planner]
+        self._local = threading.local()
+
+    def version(self) -> str:
+        from importlib.metadata import PackageNotFoundError, version
+
+        dist = {"symk": "up-symk", "fd": "up-fast-downward"}[self.planner]
+        try:
+            return f"{self.engine_name} ({dist} {version(dist)})"
+        except PackageNotFoundError:
+            return self.engine_name
+
+    def _env(self) -> Any:
+        loc = self._local
+        if not hasattr(loc, "env"):
+            _up()
+            from unified_planning.environment import Environment
+
+            env = Environment()
+            env.credits_stream = None
+            loc.env = env
+            loc.engine = env.factory.OneshotPlanner(name=self.engine_name)
+        return loc
+
+    def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
+        start = time.monotonic()
+        try:
+            loc = self._env()
+            problem = to_up_problem(model, state, loc.env)
+            res = loc.engine.solve(problem, timeout=timeout)
+        except Exception as err:  # noqa: BLE001 - a crashing engine becomes a status
+            return PlanResult(Status.ERROR, message=f"{self.engine_name} failed: {_one_line(err)}")
+        return _convert(res, model, time.monotonic() - start, timeout, self.engine_name)
+
+
+def _convert(res: Any, model: Model, elapsed: float, timeout: float, engine: str) -> PlanResult:
+    from unified_planning.engines import PlanGenerationResultStatus as S
+
+    if res.status in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY):
+        steps = tuple(
+            Step(ai.action.name.lower(), tuple(str(x.object().name).lower() for x in ai.actual_parameters))
+            for ai in res.plan.actions
+        )
+        cost = sum(model.action(s.action).cost for s in steps)
+        return PlanResult(Status.SOLVED, cost, steps)
+    if res.status in (S.UNSOLVABLE_PROVEN, S.UNSOLVABLE_INCOMPLETELY):
+        return PlanResult(Status.UNSOLVABLE)
+    if res.status == S.TIMEOUT:
+        return PlanResult(Status.TIMEOUT, message=f"{engine} timed out after {timeout:g} s")
+    logs = " ".join(" ".join(str(m.message).split()[-30:]) for m in (res.log_messages or []))[-300:]
+    return PlanResult(Status.ERROR, message=f"{engine} returned {res.status.name} after {elapsed:.1f} s {logs}".strip())
+
+
+def to_up_problem(model: Model, state: State, env: Any) -> Any:
+    """Build a UP problem for ``model`` with initial state ``state``."""
+    from unified_planning.model import (
+        Fluent,
+        InstantaneousAction,
+        MinimizeActionCosts,
+        MinimizeSequentialPlanLength,
+        Object,
+        Problem,
+    )
+
+    tm, em = env.type_manager, env.expression_manager
+    parents = dict(model.types)
+    utypes: dict[str, Any] = {}
+
+    def utype(name: str) -> Any:
+        if name not in utypes:
+            par = parents.get(name)
+            utypes[name] = tm.UserType(name, utype(par) if par and par != "object" else None)
+        return utypes[name]
+
+    prob = Problem(model.problem or "p", environment=env)
+    fluents = {}
+    for name, sig in model.predicates:
+        fl = Fluent(name, tm.BoolType(), environment=env, **{f"a{i}": utype(t) for i, t in enumerate(sig)})
+        fluents[name] = fl
+        prob.add_fluent(fl, default_initial_value=False)
+    objects = {n: Object(n, utype(t), env) for n, t in model.objects}
+    prob.add_objects(objects.values())
+
+    def ground_exp(atom: Atom, scope: Callable[[str], Any]) -> Any:
+        return em.FluentExp(fluents[atom[0]], [scope(x) for x in atom[1:]])
+
+    up_actions = {}
+    for a in model.actions:
+        act = InstantaneousAction(a.name, _env=env, **{p[1:]: utype(t) for p, t in a.params})
+
+        def scope(x: str, act: Any = act) -> Any:
+            return act.parameter(x[1:]) if x.startswith("?") else objects[x]
+
+        for at in sorted(a.pre):
+            act.add_precondition(ground_exp(at, scope))
+        for at in sorted(a.neg_pre):
+            act.add_precondition(em.Not(ground_exp(at, scope)))
+        # An atom both deleted and added ends up true (PDDL applies deletes
+        # first); writing only the add keeps every planner's semantics equal.
+        for at in sorted(a.delete - a.add):
+            act.add_effect(ground_exp(at, scope), False)
+        for at in sorted(a.add):
+            act.add_effect(ground_exp(at, scope), True)
+        prob.add_action(act)
+        up_actions[a.name] = act
+
+    def obj(x: str) -> Any:
+        return objects[x]
+
+    for at in sorted(state):
+        prob.set_initial_value(ground_exp(at, obj), True)
+    for at in sorted(model.goal):
+        prob.add_goal(ground_exp(at, obj))
+    if model.has_costs:
+        prob.add_quality_metric(
+            MinimizeActionCosts({up_actions[a.name]: em.Int(a.cost) for a in model.actions}, environment=env)
+        )
+    else:
+        prob.add_quality_metric(MinimizeSequentialPlanLength(environment=env))
+    return prob

@@ -1,0 +1,233 @@
+"""Optimal cost-to-goal h*(M, s) with a cache, bounds and a call counter.
+
+Each planner call costs 0.3-1 s of process start before any search, so the
+oracle answers from what it already knows whenever it soundly can:
+
+* exact hits: the same (model, state) was asked, or lies on an optimal plan
+  returned earlier (every suffix of an optimal plan is optimal);
+* bounds: for STRIPS models without negative preconditions, a model M0 that
+  relaxes M (fewer preconditions and deletes, more adds, fewer goals, lower
+  costs) from a superset state s0 ⊇ s has h*_M0(s0) <= h*_M(s). A known plan
+  valid in M from s gives an upper bound. When the two meet, h* is known.
+
+The planner itself is injected (see :class:`oeg_ros.pddl_io.UPBackend`), so
+this module never imports unified-planning.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import TypeVar
+
+from .errors import PlannerError
+from .model import ActionSchema, Model, State, Step, validate
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+class Status(Enum):
+    SOLVED = "solved"
+    UNSOLVABLE = "unsolvable"
+    TIMEOUT = "timeout"
+    ERROR = "error"
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """A planner answer: ``cost`` and ``plan`` are set iff status is SOLVED."""
+
+    status: Status
+    cost: int | None = None
+    plan: tuple[Step, ...] | None = None
+    message: str = ""
+    derived: bool = False  # answered from cache or bounds, not by a planner call
+
+    @property
+    def solvable(self) -> bool:
+        return self.status is Status.SOLVED
+
+
+Backend = Callable[[Model, State, float], PlanResult]
+
+
+@dataclass
+class Stats:
+    planner_calls: int = 0
+    cache_hits: int = 0
+    bound_hits: int = 0
+    planner_s: float = 0.0
+
+    def as_dict(self) -> dict[str, float | int]:
+        return {
+            "planner_calls": self.planner_calls,
+            "cache_hits": self.cache_hits,
+            "bound_hits": self.bound_hits,
+            "planner_s": round(self.planner_s, 3),
+        }
+
+
+def _model_key(model: Model) -> tuple[tuple[ActionSchema, ...], frozenset[tuple[str, ...]]]:
+    # h*(M, s) depends on the actions and the goal only: the state is given.
+    return model.actions, model.goal
+
+
+def relaxes(m0: Model, m: Model) -> bool:
+    """Tell whether every plan of ``m`` from s is a plan of ``m0`` from any s0 ⊇ s, no dearer."""
+    if m0.uses_negation or m.uses_negation:
+        return _model_key(m0) == _model_key(m)
+    if not m0.goal <= m.goal:
+        return False
+    for a0, a in zip(m0.actions, m.actions):
+        if not (a0.pre <= a.pre and a0.add >= a.add and a0.cost <= a.cost):
+            return False
+        if not (a0.delete - a0.add) <= (a.delete - a.add):
+            return False
+    return True
+
+
+@dataclass
+class Oracle:
+    """Answer h*(M, s) queries; thread-safe; counts every real planner call."""
+
+    backend: Backend
+    timeout: float = 600.0
+    jobs: int = 1
+    use_cache: bool = True
+    use_bounds: bool = True
+    progress: Callable[[Stats], None] | None = None
+    deadline: float | None = None  # time.monotonic() after which no call starts
+    stats: Stats = field(default_factory=Stats)
+
+    def __post_init__(self) -> None:
+        self._lock = threading.Lock()
+        self._exact: dict[tuple[object, State], PlanResult] = {}
+        self._returned: dict[tuple[object, State], PlanResult] = {}
+        self._entries: dict[object, list[tuple[State, int | None]]] = {}
+        self._models: dict[object, Model] = {}
+        self._relax: dict[tuple[object, object], bool] = {}
+        self._plans_at: dict[State, set[tuple[Step, ...]]] = {}
+
+    # -- public API -------------------------------------------------------
+    def h(self, model: Model, state: State, hints: Iterable[Sequence[Step]] = ()) -> PlanResult:
+        """Return an optimal plan of ``model`` from ``state`` (or UNSOLVABLE).
+
+        ``hints`` are plans known to be worth trying as upper bounds (e.g.
+        the rest of the robot's plan). Raise :class:`PlannerError` on a
+        timeout or a crash: the caller cannot decide anything without h*.
+        """
+        key = (_model_key(model), state)
+        if self.use_cache:
+            with self._lock:
+                hit = self._exact.get(key)
+                if hit is not None:
+                    self.stats.cache_hits += 1
+                    return hit
+                if self.use_bounds:
+                    derived = self._from_bounds(model, key[0], state, hints)
+                    if derived is not None:
+                        self.stats.bound_hits += 1
+                        self._exact[key] = derived
+                        self._models.setdefault(key[0], model)
+                        self._entries.setdefault(key[0], []).append((state, derived.cost))
+                        return derived
+        return self._call(model, state, key, store_returned=False)
+
+    def returned_plan(self, model: Model, state: State) -> PlanResult:
+        """Return the plan the planner itself returns from ``state`` (paper-faithful mode).
+
+        Only real answers count here, never derived ones: the point of this
+        mode is to compare with the one plan a planner returns.
+        """
+        key = (_model_key(model), state)
+        if self.use_cache:
+            with self._lock:
+                hit = self._returned.get(key)
+                if hit is not None:
+                    self.stats.cache_hits += 1
+                    return hit
+        return self._call(model, state, key, store_returned=True)
+
+    def map(self, fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
+        """Apply ``fn`` to ``items`` on up to ``jobs`` threads, keeping order."""
+        if self.jobs <= 1 or len(items) <= 1:
+            return [fn(x) for x in items]
+        with ThreadPoolExecutor(max_workers=min(self.jobs, len(items))) as pool:
+            return list(pool.map(fn, items))
+
+    # -- internals --------------------------------------------------------
+    def _call(self, model: Model, state: State, key: tuple[object, State], store_returned: bool) -> PlanResult:
+        start = time.monotonic()
+        budget = self.timeout
+        if self.deadline is not None:
+            budget = min(budget, self.deadline - start)
+            if budget <= 0:
+                raise PlannerError("time budget exhausted before the next planner call", timeout=True)
+        res = self.backend(model, state, budget)
+        elapsed = time.monotonic() - start
+        with self._lock:
+            self.stats.planner_calls += 1
+            self.stats.planner_s += elapsed
+            if res.status is Status.TIMEOUT:
+                raise PlannerError(res.message or f"planner timed out after {self.timeout:g} s", timeout=True)
+            if res.status is Status.ERROR:
+                raise PlannerError(res.message or "planner failed")
+            if self.use_cache:
+                self._record(model, key[0], state, res)
+                if store_returned:
+                    self._returned[key] = res
+        if self.progress is not None:
+            self.progress(self.stats)
+        return res
+
+    def _record(self, model: Model, mkey: object, state: State, res: PlanResult) -> None:
+        self._models.setdefault(mkey, model)
+        entries = self._entries.setdefault(mkey, [])
+        if res.status is Status.UNSOLVABLE:
+            self._exact[(mkey, state)] = res
+            entries.append((state, None))
+            return
+        assert res.plan is not None and res.cost is not None
+        self._plans_at.setdefault(state, set()).add(res.plan)
+        # Every suffix of an optimal plan is optimal from the state it starts in.
+        s, cost = state, res.cost
+        for i in range(len(res.plan) + 1):
+            k = (mkey, s)
+            if k not in self._exact or self._exact[k].derived:
+                self._exact[k] = PlanResult(Status.SOLVED, cost, res.plan[i:], derived=i > 0)
+            entries.append((s, cost))
+            if i < len(res.plan):
+                ga = model.ground(res.plan[i])
+                s, cost = ga.apply(s), cost - ga.cost
+
+    def _relaxes(self, k0: object, k: object, model: Model) -> bool:
+        rk = (k0, k)
+        if rk not in self._relax:
+            self._relax[rk] = relaxes(self._models[k0], model)
+        return self._relax[rk]
+
+    def _from_bounds(
+        self, model: Model, mkey: object, state: State, hints: Iterable[Sequence[Step]]
+    ) -> PlanResult | None:
+        lower = 0
+        for k0, entries in self._entries.items():
+            if not self._relaxes(k0, mkey, model):
+                continue
+            for s0, c0 in entries:
+                if s0 >= state:
+                    if c0 is None:
+                        return PlanResult(Status.UNSOLVABLE, derived=True)
+                    lower = max(lower, c0)
+        best: tuple[int, tuple[Step, ...]] | None = None
+        for plan in (*map(tuple, hints), *self._plans_at.get(state, ())):
+            v = validate(model, plan, state)
+            if v.valid and (best is None or v.cost < best[0]):
+                best = (v.cost, plan)
+        if best is not None and best[0] <= lower:
+            return PlanResult(Status.SOLVED, best[0], best[1], derived=True)
+        return None

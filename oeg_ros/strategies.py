@@ -1,0 +1,191 @@
+"""Explanation strategies: mce, mme, oeg and oeg-minimal (SEMANTICS.md, "Strategies").
+
+Search is by increasing size over the non-vacuous differences, in the
+deterministic tie order of SEMANTICS.md, so the first set that passes is the
+answer. Candidate checks go through one :class:`Judge`, so every h* the
+planner ever computed is reused across candidates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from itertools import combinations
+
+from .explicability import Judge, Mode
+from .features import Change, apply_changes, delta, is_vacuous, mentions
+from .model import Model, Step
+from .planning import Oracle
+
+STRATEGIES = ("oeg", "oeg-minimal", "mce", "mme")
+Changes = frozenset[Change]
+
+
+@dataclass(frozen=True)
+class SubExplanation:
+    """e_k with the 0-based step it precedes (``len(plan)``: before reporting done)."""
+
+    step: int
+    changes: tuple[Change, ...]
+
+
+@dataclass(frozen=True)
+class Result:
+    strategy: str
+    mode: Mode
+    plan: tuple[Step, ...]
+    plan_cost: int
+    parts: tuple[SubExplanation, ...]
+
+    @property
+    def total_features(self) -> int:
+        return sum(len(p.changes) for p in self.parts)
+
+    @property
+    def changes(self) -> Changes:
+        return frozenset(c for p in self.parts for c in p.changes)
+
+
+def sort_changes(changes: Iterable[Change], action: str | None = None) -> tuple[Change, ...]:
+    return tuple(sorted(changes, key=lambda c: (not mentions(c, action), c.key)))
+
+
+class Reconciler:
+    """Hold M^R, M^H, π* and Δ; answer every strategy for that triple."""
+
+    def __init__(
+        self,
+        robot: Model,
+        human: Model,
+        plan: Sequence[Step],
+        oracle: Oracle,
+        mode: Mode = Mode.TIE_ROBUST,
+        progress: Callable[[str], None] | None = None,
+        prune: bool = True,
+    ) -> None:
+        self.robot, self.human = robot, human
+        self.plan = tuple(plan)
+        self.oracle = oracle
+        self.mode = Mode(mode)
+        self.judge = Judge(oracle, self.plan, self.mode)
+        self.delta = delta(robot, human)
+        # Vacuous differences change no transition: never candidates, never explained.
+        self.relevant = tuple(c for c in self.delta if not (prune and is_vacuous(c, robot, human)))
+        self._models: dict[Changes, Model] = {}
+        self._progress = progress or (lambda _msg: None)
+
+    def model(self, changes: Iterable[Change]) -> Model:
+        """Return M^H + changes, memoised."""
+        key = frozenset(changes)
+        if key not in self._models:
+            self._models[key] = apply_changes(self.human, key)
+        return self._models[key]
+
+    def run(self, strategy: str, cost: int) -> Result:
+        if strategy == "mce":
+            parts = self._up_front(self.mce())
+        elif strategy == "mme":
+            parts = self._up_front(self.mme())
+        elif strategy in ("oeg", "oeg-minimal"):
+            parts = self.online(minimal=strategy == "oeg-minimal")
+        else:
+            raise ValueError(f"unknown strategy {strategy!r}; choose one of {', '.join(STRATEGIES)}")
+        return Result(strategy, self.mode, self.plan, cost, tuple(parts))
+
+    # -- up-front baselines -------------------------------------------------
+    def _up_front(self, changes: Changes) -> list[SubExplanation]:
+        return [SubExplanation(0, sort_changes(changes))] if changes else []
+
+    def mce(self) -> Changes:
+        """Return a smallest E such that π* is optimal in M^H + E."""
+        return self._first(self._candidates(self.relevant, None, 0), lambda e: self._good(e))
+
+    def mme(self) -> Changes:
+        """Return a smallest E such that π* stays optimal in M^H + E' for all E ⊆ E' ⊆ Δ."""
+        return self._first(
+            self._candidates(self.relevant, None, 0),
+            lambda e: all(self._good(e | x) for x in _subsets(set(self.relevant) - e)),
+        )
+
+    def _good(self, changes: Changes) -> bool:
+        return self.judge.plan_optimal(self.model(changes))
+
+    # -- online --------------------------------------------------------------
+    def online(
+        self, minimal: bool = False, given: Iterable[Change] = (), start: int = 0
+    ) -> list[SubExplanation]:
+        """Return the sub-explanations for steps ``start..n`` given E_{k-1} = ``given``.
+
+        ``start`` is the first step not yet covered, so the explainer node can
+        resume mid-plan or after the human learned something elsewhere.
+        """
+        known: Changes = frozenset(given)
+        parts: list[SubExplanation] = []
+        lo = start
+        while True:
+            t = self.judge.first_inexplicable(self.model(known), lo)
+            if t is None:
+                return parts
+            self._progress(f"step {t} not explicable; searching e_{len(parts) + 1}")
+            rest = [c for c in self.relevant if c not in known]
+            action = self.plan[t].action if t < len(self.plan) else None
+            if minimal:
+                ok = self._explains_step(known, t)
+            else:
+                ok = self._explains_prefix(known, rest, lo, t)
+            e = self._first(self._candidates(rest, action, 1), ok)
+            parts.append(SubExplanation(t, sort_changes(e, action)))
+            known |= e
+            lo = t + 1
+
+    def _explains_step(self, known: Changes, t: int) -> Callable[[Changes], bool]:
+        return lambda e: self.judge.explicable(self.model(known | e), t)
+
+    def _explains_prefix(
+        self, known: Changes, rest: Sequence[Change], lo: int, t: int
+    ) -> Callable[[Changes], bool]:
+        def ok(e: Changes) -> bool:
+            # Every model between M^H+E+e and M^R must keep steps lo..t
+            # explicable, so later sub-explanations cannot undo this one.
+            others = [c for c in rest if c not in e]
+            return all(
+                self.judge.first_inexplicable(self.model(known | e | x), lo, t) is None
+                for x in _subsets(others)
+            )
+
+        return ok
+
+    # -- search helpers -------------------------------------------------------
+    def _candidates(self, pool: Sequence[Change], action: str | None, min_size: int) -> Iterator[Changes]:
+        for size in range(min_size, len(pool) + 1):
+            combos = sorted(
+                combinations(pool, size),
+                key=lambda cs: (sum(not mentions(c, action) for c in cs), sorted(c.key for c in cs)),
+            )
+            for cs in combos:
+                yield frozenset(cs)
+
+    def _first(self, candidates: Iterator[Changes], ok: Callable[[Changes], bool]) -> Changes:
+        """Return the first candidate that passes, checking ``jobs`` candidates at a time."""
+        jobs = max(1, self.oracle.jobs)
+        checked = 0
+        while True:
+            window = [c for _, c in zip(range(jobs), candidates)]
+            if not window:
+                # Unreachable for sound input: the full Δ always qualifies.
+                raise AssertionError("no candidate explanation passed; is the robot plan optimal in M^R?")
+            verdicts = self.oracle.map(ok, window) if jobs > 1 else [ok(window[0])]
+            for cand, verdict in zip(window, verdicts):
+                checked += 1
+                if verdict:
+                    return cand
+            if checked % 20 == 0:
+                self._progress(f"{checked} candidates checked, {self.oracle.stats.planner_calls} planner calls")
+
+
+def _subsets(pool: Iterable[Change]) -> Iterator[Changes]:
+    """Yield every subset of ``pool``, smallest first (cheap failures are found early)."""
+    items = sorted(pool, key=lambda c: c.key)
+    for size in range(len(items) + 1):
+        for cs in combinations(items, size):
+            yield frozenset(cs)

@@ -1,0 +1,36 @@
+"""ament_python package: `colcon build` + `ros2 run oeg_ros <node>`, or `pip install -e .`."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "oeg_ros"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*")),
+        ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
+    ],
+    install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML"],
+    extras_require={"report": ["matplotlib"]},
+    zip_safe=True,
+    maintainer="oeg_ros developers",
+    maintainer_email="oeg-ros@example.org",
+    description="Online explanation generation (model reconciliation) for ROS 2",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [
+            "oeg = oeg_ros.cli:main",
+            "rover_executor = oeg_ros.nodes.executor:main",
+            "explainer = oeg_ros.nodes.explainer:main",
+            "mock_human = oeg_ros.nodes.mock_human:main",
+        ],
+    },
+)
