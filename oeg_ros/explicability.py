@@ -69,15 +69,27 @@ class Judge:
         if self.mode is Mode.PLAN:
             ret = self.oracle.returned_plan(model, states[k])
             return bool(ret.solvable and ret.plan and ret.plan[0] == step)
-        here = self.oracle.h(model, states[k], hints=[self.plan[k:]])
+        here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=self._lower(model, states, k))
         if not here.solvable:
             return False
         assert here.plan is not None and here.cost is not None
         if here.plan and here.plan[0] == step:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
-        after = self.oracle.h(model, states[k + 1], hints=[self.plan[k + 1 :]])
+        # h*(s_k) <= c(a_k) + h*(s_k+1): if the robot's own rest meets that
+        # bound it is optimal, and no planner call is needed.
+        after = self.oracle.h(model, states[k + 1], hints=[self.plan[k + 1 :]], lower=here.cost - ga.cost)
         return after.solvable and after.cost is not None and ga.cost + after.cost == here.cost
+
+    def _lower(self, model: Model, states: list[State], k: int) -> int:
+        """Return h*(s_k-1) - c(a_k-1) when a_k-1 is applicable and h*(s_k-1) is known, else 0."""
+        if k == 0:
+            return 0
+        prev = self.oracle.peek(model, states[k - 1])
+        ga = model.ground(self.plan[k - 1])
+        if prev is None or prev.cost is None or not ga.applicable(states[k - 1]):
+            return 0
+        return max(0, prev.cost - ga.cost)
 
     def plan_optimal(self, model: Model) -> bool:
         """Tell whether the robot plan is valid and optimal in ``model`` (mode-aware)."""

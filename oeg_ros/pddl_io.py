@@ -150,18 +150,22 @@ def _from_up(p: Any, source: str) -> Model:
 
 
 class UPBackend:
-    """Solve (model, state) with a UP optimal engine; one environment per thread.
+    """Solve (model, state) with a UP optimal engine.
 
-    UP's expression manager is not safe to share across threads, so each
-    worker thread gets its own :class:`Environment` and its own engine.
+    UP's expression manager is process-global and not thread-safe (and
+    up-fast-downward builds expressions in the global environment), so
+    parallel calls run in worker *processes*, one call at a time each;
+    with ``jobs == 1`` calls run in this process under a lock.
     """
 
-    def __init__(self, planner: str = "symk") -> None:
+    def __init__(self, planner: str = "symk", jobs: int = 1) -> None:
         if planner not in ENGINES:
             raise ModelError(f"unknown planner {planner!r}; choose one of {', '.join(ENGINES)}")
         self.planner = planner
         self.engine_name = ENGINES[planner]
-        self._local = threading.local()
+        self.jobs = max(1, jobs)
+        self._lock = threading.Lock()
+        self._pool: Any = None
 
     def version(self) -> str:
         from importlib.metadata import PackageNotFoundError, version
@@ -172,27 +176,68 @@ class UPBackend:
         except PackageNotFoundError:
             return self.engine_name
 
-    def _env(self) -> Any:
-        loc = self._local
-        if not hasattr(loc, "env"):
-            _up()
-            from unified_planning.environment import Environment
-
-            env = Environment()
-            env.credits_stream = None
-            loc.env = env
-            loc.engine = env.factory.OneshotPlanner(name=self.engine_name)
-        return loc
-
     def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
-        start = time.monotonic()
+        if self.jobs == 1:
+            with self._lock:
+                return solve(self.engine_name, model, state, timeout)
+        with self._lock:
+            if self._pool is None:
+                import multiprocessing
+                from concurrent.futures import ProcessPoolExecutor
+
+                # spawn, not fork: the caller may be a multi-threaded ROS node.
+                ctx = multiprocessing.get_context("spawn")
+                self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
         try:
-            loc = self._env()
-            problem = to_up_problem(model, state, loc.env)
-            res = loc.engine.solve(problem, timeout=timeout)
-        except Exception as err:  # noqa: BLE001 - a crashing engine becomes a status
-            return PlanResult(Status.ERROR, message=f"{self.engine_name} failed: {_one_line(err)}")
-        return _convert(res, model, time.monotonic() - start, timeout, self.engine_name)
+            result: PlanResult = self._pool.submit(solve, self.engine_name, model, state, timeout).result()
+        except Exception as err:  # noqa: BLE001 - a dead worker becomes a status
+            return PlanResult(Status.ERROR, message=f"{self.engine_name} worker failed: {_one_line(err)}")
+        return result
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+
+
+_ENGINES: dict[str, Any] = {}
+
+
+def solve(engine_name: str, model: Model, state: State, timeout: float) -> PlanResult:
+    """Run one planner call in this process (UP writes its files to a fresh temporary directory)."""
+    start = time.monotonic()
+    try:
+        shortcuts = _up()
+        engine = _ENGINES.get(engine_name)
+        if engine is None:
+            engine = shortcuts.OneshotPlanner(name=engine_name)
+            _keep_files_in_tempdir(engine)
+            _ENGINES[engine_name] = engine
+        problem = to_up_problem(model, state, shortcuts.get_environment())
+        res = engine.solve(problem, timeout=timeout)
+    except Exception as err:  # noqa: BLE001 - a crashing engine becomes a status
+        return PlanResult(Status.ERROR, message=f"{engine_name} failed: {_one_line(err)}")
+    return _convert(res, model, time.monotonic() - start, timeout, engine_name)
+
+
+def _keep_files_in_tempdir(engine: Any) -> None:
+    """Make the planner write its translator output next to its plan file.
+
+    UP runs each call in a fresh temporary directory, but the Fast Downward
+    driver (SymK's too) writes ``output.sas`` into the *process's* working
+    directory, so parallel calls (threads, or two oeg processes in one
+    folder) would overwrite each other's tasks. ``--sas-file`` is a driver
+    option; it goes right after ``--plan-file <path>``.
+    """
+    original = engine._get_cmd
+
+    def get_cmd(domain_filename: str, problem_filename: str, plan_filename: str) -> list[str]:
+        cmd = list(original(domain_filename, problem_filename, plan_filename))
+        at = cmd.index(plan_filename) + 1
+        sas = os.path.join(os.path.dirname(plan_filename), "output.sas")
+        return [*cmd[:at], "--sas-file", sas, *cmd[at:]]
+
+    engine._get_cmd = get_cmd
 
 
 def _convert(res: Any, model: Model, elapsed: float, timeout: float, engine: str) -> PlanResult:

@@ -114,12 +114,16 @@ class Oracle:
         self._plans_at: dict[State, set[tuple[Step, ...]]] = {}
 
     # -- public API -------------------------------------------------------
-    def h(self, model: Model, state: State, hints: Iterable[Sequence[Step]] = ()) -> PlanResult:
+    def h(
+        self, model: Model, state: State, hints: Iterable[Sequence[Step]] = (), lower: int = 0
+    ) -> PlanResult:
         """Return an optimal plan of ``model`` from ``state`` (or UNSOLVABLE).
 
         ``hints`` are plans known to be worth trying as upper bounds (e.g.
-        the rest of the robot's plan). Raise :class:`PlannerError` on a
-        timeout or a crash: the caller cannot decide anything without h*.
+        the rest of the robot's plan); ``lower`` is a lower bound the caller
+        knows (e.g. h*(s) - c(a) for a successor of s). Raise
+        :class:`PlannerError` on a timeout or a crash: the caller cannot
+        decide anything without h*.
         """
         key = (_model_key(model), state)
         if self.use_cache:
@@ -129,7 +133,7 @@ class Oracle:
                     self.stats.cache_hits += 1
                     return hit
                 if self.use_bounds:
-                    derived = self._from_bounds(model, key[0], state, hints)
+                    derived = self._from_bounds(model, key[0], state, hints, lower)
                     if derived is not None:
                         self.stats.bound_hits += 1
                         self._exact[key] = derived
@@ -137,6 +141,11 @@ class Oracle:
                         self._entries.setdefault(key[0], []).append((state, derived.cost))
                         return derived
         return self._call(model, state, key, store_returned=False)
+
+    def peek(self, model: Model, state: State) -> PlanResult | None:
+        """Return the cached exact answer for (model, state) without counting or calling."""
+        with self._lock:
+            return self._exact.get((_model_key(model), state))
 
     def returned_plan(self, model: Model, state: State) -> PlanResult:
         """Return the plan the planner itself returns from ``state`` (paper-faithful mode).
@@ -212,9 +221,8 @@ class Oracle:
         return self._relax[rk]
 
     def _from_bounds(
-        self, model: Model, mkey: object, state: State, hints: Iterable[Sequence[Step]]
+        self, model: Model, mkey: object, state: State, hints: Iterable[Sequence[Step]], lower: int
     ) -> PlanResult | None:
-        lower = 0
         for k0, entries in self._entries.items():
             if not self._relaxes(k0, mkey, model):
                 continue
