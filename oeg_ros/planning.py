@@ -106,11 +106,12 @@ class Oracle:
 
     def __post_init__(self) -> None:
         self._lock = threading.Lock()
-        self._exact: dict[tuple[object, State], PlanResult] = {}
-        self._returned: dict[tuple[object, State], PlanResult] = {}
-        self._entries: dict[object, list[tuple[State, int | None]]] = {}
-        self._models: dict[object, Model] = {}
-        self._relax: dict[tuple[object, object], bool] = {}
+        self._exact: dict[tuple[int, State], PlanResult] = {}
+        self._returned: dict[tuple[int, State], PlanResult] = {}
+        self._entries: dict[int, list[tuple[State, int | None]]] = {}
+        self._ids: dict[object, int] = {}
+        self._models: dict[int, Model] = {}
+        self._relax: dict[tuple[int, int], bool] = {}
         self._plans_at: dict[State, set[tuple[Step, ...]]] = {}
 
     # -- public API -------------------------------------------------------
@@ -125,7 +126,7 @@ class Oracle:
         :class:`PlannerError` on a timeout or a crash: the caller cannot
         decide anything without h*.
         """
-        key = (_model_key(model), state)
+        key = (self._id(model), state)
         if self.use_cache:
             with self._lock:
                 hit = self._exact.get(key)
@@ -145,7 +146,7 @@ class Oracle:
     def peek(self, model: Model, state: State) -> PlanResult | None:
         """Return the cached exact answer for (model, state) without counting or calling."""
         with self._lock:
-            return self._exact.get((_model_key(model), state))
+            return self._exact.get((self._id(model), state))
 
     def returned_plan(self, model: Model, state: State) -> PlanResult:
         """Return the plan the planner itself returns from ``state`` (paper-faithful mode).
@@ -153,7 +154,7 @@ class Oracle:
         Only real answers count here, never derived ones: the point of this
         mode is to compare with the one plan a planner returns.
         """
-        key = (_model_key(model), state)
+        key = (self._id(model), state)
         if self.use_cache:
             with self._lock:
                 hit = self._returned.get(key)
@@ -170,7 +171,16 @@ class Oracle:
             return list(pool.map(fn, items))
 
     # -- internals --------------------------------------------------------
-    def _call(self, model: Model, state: State, key: tuple[object, State], store_returned: bool) -> PlanResult:
+    def _id(self, model: Model) -> int:
+        """Intern the model's (actions, goal) key: hashing it once per query, not per entry."""
+        mkey = _model_key(model)
+        mid = self._ids.get(mkey)
+        if mid is None:
+            mid = self._ids.setdefault(mkey, len(self._ids))
+            self._models.setdefault(mid, model)
+        return mid
+
+    def _call(self, model: Model, state: State, key: tuple[int, State], store_returned: bool) -> PlanResult:
         start = time.monotonic()
         budget = self.timeout
         if self.deadline is not None:
@@ -194,7 +204,7 @@ class Oracle:
             self.progress(self.stats)
         return res
 
-    def _record(self, model: Model, mkey: object, state: State, res: PlanResult) -> None:
+    def _record(self, model: Model, mkey: int, state: State, res: PlanResult) -> None:
         self._models.setdefault(mkey, model)
         entries = self._entries.setdefault(mkey, [])
         if res.status is Status.UNSOLVABLE:
@@ -214,14 +224,15 @@ class Oracle:
                 ga = model.ground(res.plan[i])
                 s, cost = ga.apply(s), cost - ga.cost
 
-    def _relaxes(self, k0: object, k: object, model: Model) -> bool:
+    def _relaxes(self, k0: int, k: int, model: Model) -> bool:
         rk = (k0, k)
-        if rk not in self._relax:
-            self._relax[rk] = relaxes(self._models[k0], model)
-        return self._relax[rk]
+        known = self._relax.get(rk)
+        if known is None:
+            known = self._relax[rk] = k0 == k or relaxes(self._models[k0], model)
+        return known
 
     def _from_bounds(
-        self, model: Model, mkey: object, state: State, hints: Iterable[Sequence[Step]], lower: int
+        self, model: Model, mkey: int, state: State, hints: Iterable[Sequence[Step]], lower: int
     ) -> PlanResult | None:
         for k0, entries in self._entries.items():
             if not self._relaxes(k0, mkey, model):
