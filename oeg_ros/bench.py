@@ -90,7 +90,7 @@ def run_strategy(
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
     start = time.monotonic()
     oracle.deadline = start + timeout
-    rec = Reconciler(robot, human, plan, oracle, mode, progress=progress, prune=not naive)
+    rec = Reconciler(robot, human, plan, oracle, mode, progress=progress, naive=naive)
     try:
         res = rec.run(strategy, cost)
     except PlannerError as err:

@@ -27,8 +27,13 @@ class Judge:
     ("after the last action"), explicable iff the goal of the model holds.
     """
 
-    def __init__(self, oracle: Oracle, plan: Sequence[Step], mode: Mode = Mode.TIE_ROBUST) -> None:
+    def __init__(
+        self, oracle: Oracle, plan: Sequence[Step], mode: Mode = Mode.TIE_ROBUST, naive: bool = False
+    ) -> None:
         self.oracle = oracle
+        # naive: the definition read literally (two fresh h* per step, no
+        # memo, no shortcuts) -- the baseline that `oeg bench --naive` measures.
+        self.naive = naive
         self.plan = tuple(plan)
         self.mode = Mode(mode)
         self._states: dict[object, list[State]] = {}
@@ -45,6 +50,8 @@ class Judge:
         return self._states[key]
 
     def explicable(self, model: Model, k: int) -> bool:
+        if self.naive:
+            return self._explicable(model, k)
         key = ((model.actions, model.init, model.goal), k)
         if key not in self._memo:
             self._memo[key] = self._explicable(model, k)
@@ -73,7 +80,7 @@ class Judge:
         if not here.solvable:
             return False
         assert here.plan is not None and here.cost is not None
-        if here.plan and here.plan[0] == step:
+        if here.plan and here.plan[0] == step and not self.naive:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
         # h*(s_k) <= c(a_k) + h*(s_k+1): if the robot's own rest meets that

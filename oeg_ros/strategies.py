@@ -61,16 +61,17 @@ class Reconciler:
         oracle: Oracle,
         mode: Mode = Mode.TIE_ROBUST,
         progress: Callable[[str], None] | None = None,
-        prune: bool = True,
+        naive: bool = False,
     ) -> None:
         self.robot, self.human = robot, human
         self.plan = tuple(plan)
         self.oracle = oracle
         self.mode = Mode(mode)
-        self.judge = Judge(oracle, self.plan, self.mode)
+        self.judge = Judge(oracle, self.plan, self.mode, naive=naive)
         self.delta = delta(robot, human)
-        # Vacuous differences change no transition: never candidates, never explained.
-        self.relevant = tuple(c for c in self.delta if not (prune and is_vacuous(c, robot, human)))
+        # Vacuous differences change no transition: never candidates, never
+        # explained. ``naive`` (the benchmark's baseline) keeps them all.
+        self.relevant = tuple(c for c in self.delta if naive or not is_vacuous(c, robot, human))
         self._models: dict[Changes, Model] = {}
         self._progress = progress or (lambda _msg: None)
 
