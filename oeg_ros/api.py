@@ -47,7 +47,12 @@ def make_oracle(
     from .pddl_io import UPBackend
 
     return Oracle(
-        UPBackend(planner, jobs), timeout=timeout, jobs=jobs, progress=progress, use_cache=not naive, use_bounds=not naive
+        UPBackend(planner, jobs),
+        timeout=timeout,
+        jobs=jobs,
+        progress=progress,
+        use_cache=not naive,
+        use_bounds=not naive,
     )
 
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import importlib
 import importlib.util
+import json
 import sys
 import time
 from collections.abc import Sequence
@@ -43,13 +43,10 @@ def demo_dir() -> Path:
     return candidates[0]
 
 
-def add_model_args(p: argparse.ArgumentParser, required: bool = True) -> None:
-    d = demo_dir()
-    kw: dict[str, object] = {"required": True} if required else {}
-    p.add_argument("--robot-domain", **kw, default=None if required else str(d / "demo_robot_domain.pddl"))
-    p.add_argument("--robot-problem", **kw, default=None if required else str(d / "demo_problem.pddl"))
-    p.add_argument("--human-domain", default=None if required else str(d / "demo_human_domain.pddl"),
-                   help="human's domain (default: the robot's)")
+def add_model_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot-domain", required=True, help="robot's PDDL domain (M^R)")
+    p.add_argument("--robot-problem", required=True, help="robot's PDDL problem")
+    p.add_argument("--human-domain", default=None, help="human's domain (default: the robot's)")
     p.add_argument("--human-problem", default=None, help="human's problem (default: the robot's)")
 
 

@@ -144,7 +144,7 @@ def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
             attr = _FIELD[f.kind]
             cur: frozenset[Atom] = getattr(a, attr)
             new = cur | {f.atom} if adding else cur - {f.atom}
-            actions[a.name] = replace(a, **{attr: new})
+            actions[a.name] = replace(a, **{attr: new})  # type: ignore[arg-type]
         else:
             assert f.atom is not None
             target = init if f.kind is Kind.INIT else goal

@@ -209,7 +209,8 @@ def parse_plan(text: str, source: str = "<plan>") -> tuple[Step, ...]:
         try:
             atom = parse_atom(line)
         except ValueError:
-            raise PlanError(f"line {lineno}: expected '(action arg ...)', got {raw.strip()!r}", context=source) from None
+            msg = f"line {lineno}: expected '(action arg ...)', got {raw.strip()!r}"
+            raise PlanError(msg, context=source) from None
         steps.append(Step(atom[0], atom[1:]))
     return tuple(steps)
 

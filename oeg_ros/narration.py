@@ -16,6 +16,7 @@ with; others read as "a <type>".
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -34,7 +35,7 @@ class Phrases:
     predicates: Mapping[str, str] = field(default_factory=dict)
 
     @classmethod
-    def load(cls, path: str | Path | None) -> Phrases:
+    def load(cls, path: str | os.PathLike[str] | None) -> Phrases:
         """Read a phrase file; ``None`` or an empty path gives the generic templates."""
         if not path:
             return cls()
@@ -52,7 +53,10 @@ class Phrases:
         acts, preds = data.get("actions") or {}, data.get("predicates") or {}
         if not isinstance(acts, dict) or not isinstance(preds, dict):
             raise ModelError("'actions' and 'predicates' must be mappings", context=str(p))
-        return cls({str(k).lower(): str(v) for k, v in acts.items()}, {str(k).lower(): str(v) for k, v in preds.items()})
+        return cls(
+            {str(k).lower(): str(v) for k, v in acts.items()},
+            {str(k).lower(): str(v) for k, v in preds.items()},
+        )
 
 
 class Narrator:
@@ -94,7 +98,11 @@ class Narrator:
         template = self.phrases.predicates.get(atom[0])
         if template is None:
             return f"{atom[0].replace('_', ' ')}({', '.join(args)})" if args else atom[0].replace("_", " ")
-        return _SLOT.sub(lambda m: args[int(m.group(1))] if m.group(1).isdigit() and int(m.group(1)) < len(args) else m.group(0), template)
+        def fill(m: re.Match[str]) -> str:
+            slot = m.group(1)
+            return args[int(slot)] if slot.isdigit() and int(slot) < len(args) else m.group(0)
+
+        return _SLOT.sub(fill, template)
 
     def clause(self, change: Change, step: Step | None) -> str:
         f, adding = change.feature, change.change == "add"

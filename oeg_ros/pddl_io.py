@@ -120,7 +120,9 @@ def _from_up(p: Any, source: str) -> Model:
             target.add(_atom(eff.fluent, where))
         params = tuple(("?" + par.name.lower(), par.type.name.lower()) for par in a.parameters)
         actions.append(
-            ActionSchema(name, params, frozenset(pre), frozenset(neg), frozenset(add), frozenset(dele), costs.get(name, 1))
+            ActionSchema(
+                name, params, frozenset(pre), frozenset(neg), frozenset(add), frozenset(dele), costs.get(name, 1)
+            )
         )
     init = set()
     for fexp, val in p.explicit_initial_values.items():
