@@ -179,7 +179,8 @@ def plan_cost(model: Model, plan: Sequence[Step]) -> int:
 
 def check_steps(model: Model, plan: Sequence[Step]) -> None:
     """Raise PlanError unless every step names a known action, arity and objects."""
-    objects = {o for o, _ in model.objects}
+    typ_of = dict(model.objects)
+    objects = set(typ_of)
     for i, step in enumerate(plan):
         try:
             schema = model.action(step.action)
@@ -192,6 +193,19 @@ def check_steps(model: Model, plan: Sequence[Step]) -> None:
         unknown = [a for a in step.args if a not in objects]
         if unknown:
             raise PlanError(f"plan step {i} {step.text()}: unknown object(s) {', '.join(unknown)}")
+        for (param, typ), arg in zip(schema.params, step.args):
+            if not _is_subtype(model, typ_of[arg], typ):
+                raise PlanError(f"plan step {i} {step.text()}: {arg} is a {typ_of[arg]}, {param} must be a {typ}")
+
+
+def _is_subtype(model: Model, sub: str, sup: str) -> bool:
+    parents = dict(model.types)
+    seen: str | None = sub
+    while seen is not None:
+        if seen == sup:
+            return True
+        seen = parents.get(seen)
+    return sup == "object"
 
 
 def parse_plan(text: str, source: str = "<plan>") -> tuple[Step, ...]:

@@ -91,6 +91,14 @@ class Narrator:
             types = dict(schema.params)
             if step is not None and step.action == action:
                 binding = {p: a for (p, _), a in zip(schema.params, step.args)}
+            elif step is not None:
+                # Another action's parameter reads as the step's object of the
+                # same type when there is exactly one ("calibrated(camera0, rover0)").
+                own = self.model.action(step.action).params
+                by_type: dict[str, list[str]] = {}
+                for (_, t), a in zip(own, step.args):
+                    by_type.setdefault(t, []).append(a)
+                binding = {p: by_type[t][0] for p, t in schema.params if len(set(by_type.get(t, []))) == 1}
         return [binding.get(x, f"a {types.get(x, 'thing')}" if x.startswith("?") else x) for x in atom[1:]]
 
     def statement(self, atom: Atom, action: str | None, step: Step | None) -> str:
