@@ -1,0 +1,188 @@
+"""JSON payloads of the oeg_ros topics: encode, decode, validate against msg_schemas/.
+
+Every topic carries a ``std_msgs/String`` whose ``data`` is one JSON object
+described by a JSON Schema in ``msg_schemas/``. Payloads are validated both
+when sent and when received, so a node never acts on (or emits) a message the
+other nodes could not read. This module imports no ROS code: the nodes call it
+from their callbacks, and the tests call it directly.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import uuid
+from collections.abc import Iterable, Mapping, Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from .errors import MessageError
+from .features import Change
+from .model import Step
+
+MAX_BYTES = 256 * 1024
+"""Largest payload accepted or sent, in UTF-8 bytes: bounds the work a bad publisher can cause."""
+
+SCHEMAS = ("plan", "plan_step", "explanation", "explainer_status", "human_feedback", "human_model_update")
+
+TOPICS: dict[str, str] = {
+    "/plan": "plan",
+    "/plan_step": "plan_step",
+    "/explanation": "explanation",
+    "/explainer/status": "explainer_status",
+    "/human/feedback": "human_feedback",
+    "/human_model/update": "human_model_update",
+}
+"""Topic name -> schema name (msg_schemas/<schema>.json)."""
+
+STEP_STATUSES = ("PENDING", "EXECUTING", "SUCCEEDED", "FAILED", "CANCELLED")
+
+
+class OversizedMessage(MessageError):
+    """A payload larger than :data:`MAX_BYTES`; counted apart from malformed ones."""
+
+
+class StaleMessage(MessageError):
+    """A well-formed message about a plan that is no longer current (an old plan_id)."""
+
+
+class DuplicateMessage(MessageError):
+    """A well-formed message that repeats one already handled."""
+
+
+def schema_dir() -> Path:
+    """Return msg_schemas/: the source tree when editable, else share/oeg_ros/msg_schemas."""
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / "msg_schemas"]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("oeg_ros")) / "msg_schemas")
+    except Exception:  # noqa: BLE001 - not an ament install
+        pass
+    candidates.append(Path(sys.prefix) / "share" / "oeg_ros" / "msg_schemas")
+    for c in candidates:
+        if (c / "plan.json").is_file():
+            return c
+    raise MessageError(f"message schemas not found in any of {', '.join(map(str, candidates))}")
+
+
+@cache
+def _validator(schema: str) -> Any:
+    import jsonschema
+    from referencing import Registry, Resource
+
+    if schema not in SCHEMAS:
+        raise MessageError(f"unknown message schema {schema!r}")
+    root = schema_dir()
+    docs = {p.stem: json.loads(p.read_text(encoding="utf-8")) for p in root.glob("*.json")}
+    registry: Registry[Any] = Registry().with_resources(
+        (doc["$id"], Resource.from_contents(doc)) for doc in docs.values()
+    )
+    cls = jsonschema.validators.validator_for(docs[schema])
+    cls.check_schema(docs[schema])
+    return cls(docs[schema], registry=registry)
+
+
+def validate(schema: str, payload: Any) -> None:
+    """Raise MessageError naming the first violation unless ``payload`` matches ``schema``."""
+    errors = sorted(_validator(schema).iter_errors(payload), key=lambda e: list(e.absolute_path))
+    if errors:
+        err = errors[0]
+        where = "/".join(str(p) for p in err.absolute_path) or "(root)"
+        raise MessageError(f"{schema} message invalid at {where}: {err.message[:300]}")
+
+
+def encode(schema: str, payload: Mapping[str, Any]) -> str:
+    """Return the JSON text of a valid payload; raise MessageError if invalid or oversized."""
+    validate(schema, payload)
+    text = json.dumps(payload, separators=(",", ":"), sort_keys=True)
+    if len(text.encode("utf-8")) > MAX_BYTES:
+        raise OversizedMessage(f"{schema} message is larger than {MAX_BYTES} bytes")
+    return text
+
+
+def decode(schema: str, text: str) -> dict[str, Any]:
+    """Parse and validate a received payload; raise MessageError (or OversizedMessage)."""
+    if len(text) > MAX_BYTES or len(text.encode("utf-8")) > MAX_BYTES:
+        raise OversizedMessage(f"{schema} message is larger than {MAX_BYTES} bytes")
+    try:
+        payload = json.loads(text)
+    except (ValueError, RecursionError) as err:
+        raise MessageError(f"{schema} message is not JSON: {str(err)[:200]}") from None
+    validate(schema, payload)
+    return payload  # type: ignore[no-any-return]
+
+
+# -- conversions between payload parts and core values --------------------------
+
+
+def new_run_id() -> str:
+    return uuid.uuid4().hex[:8]
+
+
+def plan_id_for(run: str, seq: int) -> str:
+    """Return a plan_id unique to this executor run: a new one after every replan."""
+    return f"{run}-{seq}"
+
+
+def step_json(index: int, step: Step | None) -> dict[str, Any]:
+    """Return the JSON of step ``index``; ``None`` is the end of the plan (action null)."""
+    if step is None:
+        return {"index": index, "action": None, "args": []}
+    return {"index": index, "action": step.action, "args": list(step.args)}
+
+
+def step_from_json(data: Mapping[str, Any]) -> Step | None:
+    if data.get("action") is None:
+        return None
+    return Step(str(data["action"]), tuple(str(a) for a in data.get("args", ())))
+
+
+def steps_from_json(items: Iterable[Mapping[str, Any]]) -> tuple[Step, ...]:
+    out = []
+    for item in items:
+        step = step_from_json(item)
+        if step is None:
+            raise MessageError("a plan step has no action")
+        out.append(step)
+    return tuple(out)
+
+
+def changes_json(changes: Iterable[Change]) -> list[dict[str, Any]]:
+    return [c.to_json() for c in changes]
+
+
+def changes_from_json(items: Sequence[Mapping[str, Any]]) -> tuple[Change, ...]:
+    """Return the changes of a payload; MessageError if one is malformed (e.g. unparsable atom)."""
+    return tuple(Change.from_json(item) for item in items)
+
+
+def plan_payload(
+    plan_id: str,
+    steps: Sequence[Step],
+    cost: int,
+    prefix: Sequence[Step] = (),
+    replaces: str | None = None,
+    reason: str = "",
+) -> dict[str, Any]:
+    payload: dict[str, Any] = {
+        "plan_id": plan_id,
+        "steps": [step_json(i, s) for i, s in enumerate(steps)],
+        "cost": cost,
+        "prefix": [{"action": s.action, "args": list(s.args)} for s in prefix],
+        "replaces": replaces,
+    }
+    if reason:
+        payload["reason"] = reason
+    return payload
+
+
+def plan_from_payload(payload: Mapping[str, Any]) -> tuple[str, tuple[Step, ...], tuple[Step, ...]]:
+    """Return (plan_id, prefix, steps); MessageError if step indices are not 0..n-1."""
+    steps = payload["steps"]
+    if [s["index"] for s in steps] != list(range(len(steps))):
+        raise MessageError("plan steps must be indexed 0..n-1 in order")
+    prefix = tuple(Step(p["action"], tuple(p["args"])) for p in payload["prefix"])
+    return payload["plan_id"], prefix, steps_from_json(steps)

@@ -1,0 +1,264 @@
+"""What every oeg_ros node shares: QoS, JSON topics, parameters, diagnostics, a worker, main().
+
+Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.messages`),
+hand the work to a :class:`Worker` thread and return, so no callback ever
+blocks an executor on a planner call.
+"""
+
+from __future__ import annotations
+
+import queue
+import sys
+import threading
+import traceback
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from .. import messages
+from ..cli import Exit
+from ..errors import MessageError, ModelError, OegError, PlanError, PlannerError
+
+# Late joiners (and a restarted explainer) must see the current plan and the
+# explanations given so far: both are latched. Step and status traffic is
+# reliable but volatile: it is only meaningful to whoever is there.
+LATCHED_PLAN = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+LATCHED_LOG = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+EVENTS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
+)
+QOS: dict[str, QoSProfile] = {
+    "/plan": LATCHED_PLAN,
+    "/plan_step": EVENTS,
+    "/explanation": LATCHED_LOG,
+    "/explainer/status": EVENTS,
+    "/human/feedback": EVENTS,
+    "/human_model/update": LATCHED_LOG,
+}
+COUNTERS = ("invalid", "oversized", "stale", "duplicate", "timeouts")
+
+
+def exit_code(err: OegError) -> int:
+    """Map an error to the named exit codes the ``oeg`` CLI uses."""
+    if isinstance(err, ModelError):
+        return Exit.BAD_MODEL
+    if isinstance(err, PlanError):
+        return Exit.BAD_PLAN
+    if isinstance(err, PlannerError):
+        return Exit.PLANNER
+    return Exit.USAGE
+
+
+class Diagnostics:
+    """Counters published as one DiagnosticStatus on /diagnostics, on change and once a second."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
+        self.notes: dict[str, str] = {}
+        self.level = DiagnosticStatus.OK
+        self.message = "ok"
+        self._lock = threading.Lock()
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        node.create_timer(1.0, self.publish)
+
+    def count(self, key: str, n: int = 1) -> None:
+        with self._lock:
+            self.counts[key] = self.counts.get(key, 0) + n
+        self.publish()
+
+    def set(self, key: str, value: Any) -> None:
+        with self._lock:
+            self.notes[key] = str(value)
+
+    def report(self, level: bytes, message: str) -> None:
+        """Raise the node's status (WARN/ERROR) with a short reason, e.g. a planner timeout."""
+        with self._lock:
+            self.level = max(self.level, level)
+            self.message = message[:500]
+        self.publish()
+
+    def publish(self) -> None:
+        with self._lock:
+            values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
+            values += [KeyValue(key=k, value=v) for k, v in sorted(self.notes.items())]
+            status = DiagnosticStatus(
+                level=self.level,
+                name=f"oeg_ros: {self.node.get_name()}",
+                message=self.message,
+                hardware_id=self.node.get_fully_qualified_name(),
+                values=values,
+            )
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.node.get_clock().now().to_msg()
+        try:
+            self._pub.publish(arr)
+        except Exception:  # noqa: BLE001 - the context may be shutting down
+            pass
+
+
+class JsonNode(Node):
+    """A node whose topics carry schema-checked JSON in std_msgs/String."""
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.diag = Diagnostics(self)
+
+    def json_publisher(self, topic: str) -> Callable[[dict[str, Any]], None]:
+        """Return publish(payload): validate against the topic's schema, then send."""
+        schema = messages.TOPICS[topic]
+        pub = self.create_publisher(String, topic, QOS[topic])
+
+        def publish(payload: dict[str, Any]) -> None:
+            pub.publish(String(data=messages.encode(schema, payload)))
+
+        publish.publisher = pub  # type: ignore[attr-defined]
+        return publish
+
+    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> None:
+        """Subscribe: valid payloads go to ``handler``; bad ones are logged, counted and dropped."""
+        schema = messages.TOPICS[topic]
+
+        def callback(msg: String) -> None:
+            try:
+                payload = messages.decode(schema, msg.data)
+            except MessageError as err:
+                self.drop(topic, err)
+                return
+            self.guard(topic, handler, payload)
+
+        self.create_subscription(String, topic, callback, QOS[topic])
+
+    def drop(self, topic: str, err: MessageError) -> None:
+        """Log and count a message that is dropped; the node keeps serving."""
+        if isinstance(err, messages.OversizedMessage):
+            key = "oversized"
+        elif isinstance(err, messages.StaleMessage):
+            key = "stale"
+        elif isinstance(err, messages.DuplicateMessage):
+            key = "duplicate"
+        else:
+            key = "invalid"
+        self.get_logger().warning(f"dropped {key} message on {topic}: {err}")
+        self.diag.count(key)
+
+    def guard(self, topic: str, fn: Callable[..., None], *args: Any) -> None:
+        """Run ``fn``; a MessageError drops the message, any other error is logged, never raised."""
+        try:
+            fn(*args)
+        except MessageError as err:
+            self.drop(topic, err)
+        except OegError as err:
+            self.get_logger().error(f"{topic}: {err}")
+            self.diag.count("errors")
+        except Exception as err:  # noqa: BLE001 - keep serving; this is a bug worth a trace in the log
+            self.get_logger().error(f"{topic}: unexpected {type(err).__name__}: {err}\n{traceback.format_exc()}")
+            self.diag.count("errors")
+
+    def param(self, name: str, default: Any, description: str) -> Any:
+        """Declare a read-only parameter with a description and return its value."""
+        kinds = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+                 float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+        desc = ParameterDescriptor(name=name, type=kinds[type(default)], description=description, read_only=True)
+        value = self.declare_parameter(name, default, desc).value
+        if isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        return value
+
+
+Job = tuple[str, Callable[..., None], tuple[Any, ...]]
+
+
+class Worker:
+    """One thread that runs jobs in arrival order, so state needs no lock and callbacks never block."""
+
+    def __init__(self, node: JsonNode, name: str) -> None:
+        self.node = node
+        self.jobs: queue.Queue[Job | None] = queue.Queue()
+        self.backlog: deque[Job] = deque()  # jobs a waiting job took out of turn, to run next
+        self.thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.thread.start()
+
+    def put(self, topic: str, fn: Callable[..., None], *args: Any) -> None:
+        self.jobs.put((topic, fn, args))
+
+    def get(self, timeout: float) -> Job | None:
+        """Take the next job (for a job that waits for a later message); None on timeout or stop."""
+        if self.backlog:
+            return self.backlog.popleft()
+        try:
+            job = self.jobs.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        if job is None:
+            self.jobs.put(None)  # keep the stop request for the main loop
+        return job
+
+    def hold(self, jobs: list[Job]) -> None:
+        """Run ``jobs`` next, in their order (a waiting job put them aside)."""
+        self.backlog.extendleft(reversed(jobs))
+
+    def stop(self) -> None:
+        self.jobs.put(None)
+        self.thread.join(timeout=5.0)
+
+    def _run(self) -> None:
+        while True:
+            job = self.backlog.popleft() if self.backlog else self.jobs.get()
+            if job is None:
+                return
+            topic, fn, args = job
+            self.node.guard(topic, fn, *args)
+
+
+def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None = None) -> int:
+    """Run one node until shutdown; bad parameters give one error line and a non-zero exit."""
+    try:
+        rclpy.init(args=sys.argv if argv is None else argv)
+    except Exception as err:  # noqa: BLE001 - RCLError: malformed --ros-args
+        print(f"[ERROR] [{name}]: cannot start: bad ROS arguments: {' '.join(str(err).split())[:300]}",
+              file=sys.stderr)
+        return Exit.USAGE
+    node: JsonNode | None = None
+    try:
+        try:
+            node = factory()
+        except OegError as err:
+            rclpy.logging.get_logger(name).error(f"cannot start: {err}")
+            return exit_code(err)
+        except (rclpy.exceptions.ParameterException, TypeError, ValueError) as err:
+            rclpy.logging.get_logger(name).error(f"cannot start: bad parameter: {err}")
+            return Exit.USAGE
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        start = getattr(node, "start", None)
+        if start is not None:
+            start()
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        return int(getattr(node, "exit_code", 0))
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -1,0 +1,191 @@
+"""rover_executor: a simulated executor that runs the robot plan step by step.
+
+For each step it announces PENDING on /plan_step, waits until the explainer
+has cleared the step on /explainer/status (so an explanation is always out
+before the step runs), then EXECUTING, then SUCCEEDED or FAILED. An injected
+failure leaves the world unchanged; the executor replans from the current
+state and publishes the new plan under a new plan_id, with the executed
+prefix so the other nodes know where the world stands.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import Any
+
+from .. import api, messages
+from ..cli import demo_dir
+from ..errors import OegError
+from ..model import Step, read_plan
+from .common import JsonNode, main_for
+
+
+class RoverExecutor(JsonNode):
+    """Plan (or load), publish, and simulate the robot's plan."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("rover_executor", **kwargs)
+        d = demo_dir()
+        dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
+        prob = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
+        plan_file = self.param("plan_file", "", "IPC plan to execute (empty: compute an optimal plan)")
+        planner = self.param("planner", "symk", "optimal planner: symk or fd")
+        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
+        self.step_duration = self.param("step_duration_s", 1.0, "simulated duration of one step")
+        self.wait_for_explainer = self.param("wait_for_explainer", True, "wait for clearance before each step")
+        self.clearance_timeout = self.param("clearance_timeout_s", 60.0, "longest wait for a clearance")
+        self.announce_period = self.param("announce_period_s", 1.0, "re-announce a PENDING step this often")
+        self.fail_at_step = self.param("fail_at_step", -1, "inject a failure at this step of the first plan (-1 off)")
+        self.min_subscribers = self.param("min_subscribers", 0, "start once /plan_step has this many subscribers")
+        self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
+        if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
+            raise OegError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
+        self.robot = api.load_pair(dom, prob)[0]
+        self.oracle = api.make_oracle(planner, timeout)
+        given = read_plan(plan_file) if plan_file else None
+        self.steps, self.cost = api.robot_plan(self.oracle, self.robot, given)
+        self.get_logger().info(f"robot plan: {len(self.steps)} steps, cost {self.cost}")
+
+        self.pub_plan = self.json_publisher("/plan")
+        self.pub_step = self.json_publisher("/plan_step")
+        self.json_subscription("/explainer/status", self.on_status)
+        self.run_id = messages.new_run_id()
+        self.record: list[dict[str, Any]] = []  # receipts of every clearance that carried changes
+        self.done = threading.Event()
+        self.exit_code = 0
+        self._cond = threading.Condition()
+        self._waiting: tuple[str, int] | None = None
+        self._clearance: dict[str, Any] | None = None
+        self._cleared: set[tuple[str, int]] = set()
+        self._plan_id = ""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._mission_guarded, name="mission", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        with self._cond:
+            self._cond.notify_all()
+        self._thread.join(timeout=5.0)
+
+    # -- clearances --------------------------------------------------------------
+    def on_status(self, payload: dict[str, Any]) -> None:
+        key = (payload["plan_id"], payload["index"])
+        with self._cond:
+            if key == self._waiting and self._clearance is None:
+                self._clearance = payload
+                self._cleared.add(key)
+                self._cond.notify_all()
+                return
+            seen = key in self._cleared
+            current = payload["plan_id"] == self._plan_id
+        if seen:
+            raise messages.DuplicateMessage(f"step {key[1]} of plan {key[0]} was cleared already")
+        if not current:
+            raise messages.StaleMessage(f"clearance for plan {key[0]}, which is not the current plan")
+        raise messages.StaleMessage(f"clearance for step {key[1]}, which is not the step waiting")
+
+    def _await_clearance(self, plan_id: str, index: int, step: Step | None) -> dict[str, Any] | None:
+        """Announce the step PENDING until cleared or the timeout passes; return the clearance."""
+        with self._cond:
+            self._waiting, self._clearance = (plan_id, index), None
+        deadline = time.monotonic() + self.clearance_timeout
+        attempt = 0
+        while True:
+            self._publish_step(plan_id, index, step, "PENDING", attempt=attempt, record=list(self.record))
+            if not self.wait_for_explainer:
+                return None
+            with self._cond:
+                wait = max(0.0, min(self.announce_period, deadline - time.monotonic()))
+                self._cond.wait_for(lambda: self._clearance is not None or self._stop.is_set(), timeout=wait)
+                got = self._clearance
+                if got is not None or self._stop.is_set() or time.monotonic() >= deadline:
+                    self._waiting = None
+                    break
+            attempt += 1
+        if got is None and not self._stop.is_set():
+            self.get_logger().warning(
+                f"no clearance for step {index} of plan {plan_id} within {self.clearance_timeout:g} s; executing it"
+            )
+            self.diag.count("timeouts")
+        elif got is not None and got["changes"]:
+            self.record.append({"plan_id": plan_id, "index": index, "changes": got["changes"]})
+        return got
+
+    # -- the mission ------------------------------------------------------------------
+    def _publish_step(self, plan_id: str, index: int, step: Step | None, status: str, **extra: Any) -> None:
+        payload = {"plan_id": plan_id, "step": messages.step_json(index, step), "status": status, **extra}
+        self.pub_step(payload)
+
+    def _wait_for_subscribers(self) -> None:
+        if self.min_subscribers <= 0:
+            return
+        deadline = time.monotonic() + self.discovery_timeout
+        count = self.pub_step.publisher.get_subscription_count()  # type: ignore[attr-defined]
+        while count < self.min_subscribers and time.monotonic() < deadline and not self._stop.wait(0.05):
+            count = self.pub_step.publisher.get_subscription_count()  # type: ignore[attr-defined]
+        if count < self.min_subscribers:
+            self.get_logger().warning(f"only {count} of {self.min_subscribers} subscribers on /plan_step; starting")
+
+    def _mission_guarded(self) -> None:
+        try:
+            self._mission()
+        except OegError as err:
+            self.get_logger().error(f"mission aborted: {err}")
+            self.exit_code = 1
+        except Exception as err:  # noqa: BLE001 - a context shut down mid-publish ends the mission quietly
+            if not self._stop.is_set():
+                self.get_logger().error(f"mission aborted: {type(err).__name__}: {err}")
+                self.exit_code = 1
+        finally:
+            self.done.set()
+
+    def _mission(self) -> None:
+        state = self.robot.init
+        executed: list[Step] = []
+        steps, cost, seq, replaces, reason = self.steps, self.cost, 1, None, ""
+        failed_once = False
+        self._wait_for_subscribers()
+        while not self._stop.is_set():
+            plan_id = messages.plan_id_for(self.run_id, seq)
+            with self._cond:
+                self._plan_id = plan_id
+            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason))
+            self.get_logger().info(f"plan {plan_id}: {len(steps)} steps, cost {cost}")
+            failed_at = None
+            for index in range(len(steps) + 1):
+                step = steps[index] if index < len(steps) else None
+                got = self._await_clearance(plan_id, index, step)
+                if self._stop.is_set():
+                    return
+                self._publish_step(plan_id, index, step, "EXECUTING",
+                                   cleared=got is not None, explained=bool(got and got["changes"]))
+                if step is not None and self._stop.wait(self.step_duration):
+                    return
+                if step is not None and index == self.fail_at_step and not failed_once:
+                    failed_once, failed_at = True, index
+                    self._publish_step(plan_id, index, step, "FAILED", message="injected failure")
+                    self.get_logger().warning(f"step {index} {step.text()} failed (injected); replanning")
+                    break
+                if step is not None:
+                    state = self.robot.ground(step).apply(state)
+                    executed.append(step)
+                self._publish_step(plan_id, index, step, "SUCCEEDED")
+            if failed_at is None:
+                self.get_logger().info(f"plan {plan_id} complete")
+                return
+            steps, cost = api.robot_plan(self.oracle, self.robot.with_init(state), None)
+            seq, replaces = seq + 1, plan_id
+            reason = f"step {failed_at} failed"
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(RoverExecutor, "rover_executor", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

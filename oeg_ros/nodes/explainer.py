@@ -1,0 +1,119 @@
+"""explainer: publish each sub-explanation on /explanation just before its step, then clear the step.
+
+All reasoning lives in :class:`oeg_ros.session.Session`; this node converts
+messages and runs the session on a worker thread, so a planner call never
+blocks a callback (nor, through a callback, the executor waiting on it).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from .. import api, messages
+from ..cli import demo_dir
+from ..errors import OegError
+from ..narration import Narrator
+from ..session import STRATEGIES, Session
+from .common import JsonNode, Worker, main_for
+
+
+class Explainer(JsonNode):
+    """Explain the executor's plan to the human model, step by step."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("explainer", **kwargs)
+        d = demo_dir()
+        rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
+        rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
+        hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
+        hp = self.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
+        strategy = self.param("strategy", "oeg", f"one of {', '.join(STRATEGIES)}")
+        mode = self.param("explicability", "tie-robust", "tie-robust or plan (SEMANTICS.md)")
+        planner = self.param("planner", "symk", "optimal planner: symk or fd")
+        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
+        phrases = self.param("phrases", str(d / "demo_phrases.yaml") if (d / "demo_phrases.yaml").is_file() else "",
+                             "YAML narration phrases (empty: generic sentences)")
+        if mode not in ("tie-robust", "plan"):
+            raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
+        robot, human = api.load_pair(rd, rp, hd, hp or None)
+        narrator = Narrator(robot, api.load_phrases(phrases or None))
+        self.session = Session(robot, human, api.make_oracle(planner, timeout), strategy, mode, narrator,
+                               log=self._log)
+        self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
+        self.pub_explanation = self.json_publisher("/explanation")
+        self.pub_status = self.json_publisher("/explainer/status")
+        self.worker = Worker(self, "explainer-worker")
+        self._parked: dict[str, dict[str, Any]] = {}  # PENDING for a plan not received yet
+        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+        self.json_subscription("/plan_step", self.on_step)
+        self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+
+    def close(self) -> None:
+        self.worker.stop()
+
+    def _log(self, level: str, msg: str) -> None:
+        log = self.get_logger()
+        {"info": log.info, "warn": log.warning, "error": log.error}.get(level, log.info)(msg)
+
+    def on_step(self, payload: dict[str, Any]) -> None:
+        if payload["status"] == "PENDING":
+            self.worker.put("/plan_step", self._pending, payload)
+
+    # -- worker jobs -----------------------------------------------------------------
+    def _plan(self, payload: dict[str, Any]) -> None:
+        plan_id, prefix, steps = messages.plan_from_payload(payload)
+        self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
+        self.session.start_plan(plan_id, prefix, steps)
+        self._publish_counts()
+        self._parked = {k: v for k, v in self._parked.items() if k == plan_id}
+        parked = self._parked.pop(plan_id, None)
+        if parked is not None:
+            self._pending(parked)
+
+    def _pending(self, payload: dict[str, Any]) -> None:
+        s = self.session
+        plan_id, index = payload["plan_id"], payload["step"]["index"]
+        if plan_id != s.plan_id and plan_id not in s.retired:
+            self._parked[plan_id] = payload  # its /plan is on the way (or we were just restarted)
+            return
+        if plan_id == s.plan_id and index in s.cleared and payload.get("attempt", 0) > 0:
+            return  # a re-announcement sent while we were still computing: already answered
+        s.sync(plan_id, index, payload.get("record", ()))
+        clearance = s.clear(plan_id, index)
+        if clearance.explanation is not None:
+            self.pub_explanation(clearance.explanation.payload())
+            self.get_logger().info(f"step {index}: {clearance.explanation.sentence}")
+            self.diag.count("explanations")
+            if not clearance.explanation.minimal:
+                self.diag.count("fallbacks")
+                self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
+        self.pub_status(clearance.status_payload())
+        self._publish_counts()
+
+    def _update(self, payload: dict[str, Any]) -> None:
+        fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
+        self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; remaining plan recomputed")
+        self._publish_counts()
+
+    def _publish_counts(self) -> None:
+        s = self.session
+        self.diag.counts["timeouts"] = s.timeouts
+        self.diag.set("planner_errors", s.planner_errors)
+        self.diag.set("plan_id", s.plan_id or "")
+        self.diag.set("known_changes", len(s.known))
+        if s.failure:
+            self.diag.report(DiagnosticStatus.WARN, f"planner: {s.failure}")
+        if s.broken:
+            self.diag.report(DiagnosticStatus.ERROR, s.broken)
+        self.diag.publish()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(Explainer, "explainer", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

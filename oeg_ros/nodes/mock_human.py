@@ -1,0 +1,128 @@
+"""mock_human: the test stand-in for a person watching the robot.
+
+It applies every change it hears on /explanation (and learns on
+/human_model/update), judges each EXECUTING step with the core, publishes
+the verdict on /human/feedback and, when the plan finishes, a summary. With
+``transcript:=true`` it also prints what it experiences, for ``oeg demo``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+from .. import api, messages
+from ..cli import demo_dir
+from ..errors import OegError, PlannerError
+from ..observer import Observer, summary_line
+from .common import JsonNode, Worker, main_for
+
+
+class MockHuman(JsonNode):
+    """Observe the plan with an own human model; report surprises."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("mock_human", **kwargs)
+        d = demo_dir()
+        hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of this human's model")
+        hp = self.param("human_problem", "", "PDDL problem of this human's model (empty: the robot's)")
+        rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"),
+                        "robot domain: gives the vocabulary explanations use")
+        rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "robot problem")
+        planner = self.param("planner", "symk", "optimal planner: symk or fd")
+        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
+        mode = self.param("explicability", "tie-robust", "tie-robust or plan (SEMANTICS.md)")
+        self.transcript = self.param("transcript", False, "print the person's view on stdout")
+        self.explanation_wait = self.param("explanation_wait_s", 10.0,
+                                           "longest wait for an explanation the executor says was given")
+        if mode not in ("tie-robust", "plan"):
+            raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
+        human = api.load_pair(rd, rp, hd, hp or None)[1]
+        self.observer = Observer(human, api.make_oracle(planner, timeout), mode)
+        self.pub_feedback = self.json_publisher("/human/feedback")
+        self.worker = Worker(self, "mock-human-worker")
+        # /explanation first: when both are ready, an explanation is taken before the step it precedes.
+        self.json_subscription("/explanation", lambda p: self.worker.put("/explanation", self._explanation, p))
+        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+        self.json_subscription("/plan_step", self.on_step)
+        self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+        self.summaries: list[dict[str, Any]] = []
+
+    def close(self) -> None:
+        self.worker.stop()
+
+    def say(self, line: str) -> None:
+        if self.transcript:
+            print(line, flush=True)
+
+    def on_step(self, payload: dict[str, Any]) -> None:
+        if payload["status"] != "PENDING":
+            self.worker.put("/plan_step", self._step, payload)
+
+    # -- worker jobs -----------------------------------------------------------------
+    def _plan(self, payload: dict[str, Any]) -> None:
+        plan_id, prefix, steps = messages.plan_from_payload(payload)
+        self.observer.plan(plan_id, prefix, steps)
+        why = f" (replanned: {payload['reason']})" if payload.get("reason") else ""
+        self.say(f"plan {plan_id}: {len(steps)} steps, cost {payload['cost']}{why}")
+
+    def _explanation(self, payload: dict[str, Any]) -> None:
+        changes = messages.changes_from_json(payload["changes"])
+        self.observer.hear(payload["plan_id"], payload["step"]["index"], changes)
+        tag = "" if payload["minimal"] else "  [fallback: not minimal]"
+        self.say(f"  >> {payload['sentence']}{tag}")
+
+    def _update(self, payload: dict[str, Any]) -> None:
+        fresh = self.observer.learn(messages.changes_from_json(payload["changes"]))
+        self.say(f"  (learned {len(fresh)} change(s) elsewhere)")
+
+    def _step(self, payload: dict[str, Any]) -> None:
+        obs = self.observer
+        plan_id, index, status = payload["plan_id"], payload["step"]["index"], payload["status"]
+        obs.check_plan(plan_id)
+        step = obs.step(index)
+        if status == "EXECUTING":
+            if payload.get("explained") and not obs.has_heard(plan_id, index):
+                self._await_explanation(plan_id, index)
+            try:
+                verdict: bool | None = obs.judge(plan_id, index)
+            except PlannerError as err:
+                verdict = None
+                self.get_logger().warning(f"cannot judge step {index}: {err}")
+            self.pub_feedback({"kind": "verdict", "plan_id": plan_id, "step": payload["step"],
+                               "explicable": verdict})
+            what = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}[verdict]
+            text = step.text() if step is not None else "done"
+            self.say(f"  {index:>3}. {text:<48} human: {what}")
+        elif status == "FAILED":
+            self.say(f"       step {index} failed: {payload.get('message', '')}")
+        elif status == "SUCCEEDED" and step is None:
+            summary = obs.summary()
+            self.summaries.append(summary)
+            self.pub_feedback(summary)
+            self.say(summary_line(summary))
+
+    def _await_explanation(self, plan_id: str, index: int) -> None:
+        """Take explanations out of turn until the one for this step is in (bounded)."""
+        deadline = time.monotonic() + self.explanation_wait
+        held = []
+        while not self.observer.has_heard(plan_id, index) and time.monotonic() < deadline:
+            job = self.worker.get(timeout=max(0.0, deadline - time.monotonic()))
+            if job is None:
+                break
+            if job[0] == "/explanation":
+                self.guard(*job[:2], *job[2])
+            else:
+                held.append(job)
+        self.worker.hold(held)
+        if not self.observer.has_heard(plan_id, index):
+            self.get_logger().warning(f"explanation for step {index} of plan {plan_id} never arrived")
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(MockHuman, "mock_human", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

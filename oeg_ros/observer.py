@@ -1,0 +1,136 @@
+"""A simulated person watching the robot, free of ROS so it can be unit-tested.
+
+The observer holds its own human model and every change it has been told
+(on /explanation) or has learned elsewhere (/human_model/update). At each
+step it judges, with the core's :class:`Judge`, whether that step is
+explicable to it at that moment; an inexplicable step is a surprise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import ModelError
+from .explicability import Judge, Mode
+from .features import Change, apply_changes
+from .messages import DuplicateMessage, MessageError, StaleMessage, step_json
+from .model import Model, Step
+from .planning import Oracle
+
+
+@dataclass
+class Tally:
+    """What the observer has seen over the whole run (all plans)."""
+
+    steps: int = 0
+    explanations: int = 0
+    plans: int = 0
+    surprised_at: list[dict[str, Any]] = field(default_factory=list)
+
+
+class Observer:
+    """The human model plus what it was told; judges each step as it is executed."""
+
+    def __init__(self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST) -> None:
+        self.human, self.oracle, self.mode = human, oracle, Mode(mode)
+        self.changes: set[Change] = set()  # everything it knows now
+        self.told: set[Change] = set()  # what explanations told it
+        self.model = human
+        self.plan_id: str | None = None
+        self.prefix: tuple[Step, ...] = ()
+        self.steps: tuple[Step, ...] = ()
+        self.retired: set[str] = set()
+        self.heard: set[tuple[str, int]] = set()
+        self.tally = Tally()
+        self._judge: Judge | None = None
+
+    @property
+    def features(self) -> int:
+        return len(self.told)
+
+    def plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
+        """Watch a new plan; ``prefix`` is what the robot executed before it."""
+        if plan_id == self.plan_id:
+            raise DuplicateMessage(f"plan {plan_id} is already the current plan")
+        if plan_id in self.retired:
+            raise StaleMessage(f"plan {plan_id} was replaced already")
+        if self.plan_id is not None:
+            self.retired.add(self.plan_id)
+        self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
+        self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode)
+        self.tally.plans += 1
+
+    def check_plan(self, plan_id: str) -> None:
+        if plan_id != self.plan_id:
+            raise StaleMessage(f"message for plan {plan_id}, not the current plan {self.plan_id}")
+
+    def hear(self, plan_id: str, index: int, changes: Sequence[Change]) -> list[Change]:
+        """Take in one explanation; return the changes that were news."""
+        if plan_id in self.retired:
+            raise StaleMessage(f"explanation for the old plan {plan_id}")
+        if (plan_id, index) in self.heard:
+            raise DuplicateMessage(f"explanation for step {index} of plan {plan_id} heard already")
+        fresh = self._apply(changes)
+        self.told.update(changes)
+        self.heard.add((plan_id, index))
+        self.tally.explanations += 1
+        return fresh
+
+    def learn(self, changes: Sequence[Change]) -> list[Change]:
+        """Take in changes learned elsewhere (not counted as explanations)."""
+        fresh = self._apply(changes)
+        if not fresh:
+            raise DuplicateMessage("human model update tells nothing new")
+        return fresh
+
+    def _apply(self, changes: Sequence[Change]) -> list[Change]:
+        fresh = [c for c in changes if c not in self.changes]
+        try:
+            model = apply_changes(self.model, fresh)
+        except ModelError as err:
+            raise MessageError(f"cannot apply changes to the human model: {err}") from None
+        self.model = model
+        self.changes.update(fresh)
+        return fresh
+
+    def has_heard(self, plan_id: str, index: int) -> bool:
+        return (plan_id, index) in self.heard
+
+    def step(self, index: int) -> Step | None:
+        return self.steps[index] if index < len(self.steps) else None
+
+    def judge(self, plan_id: str, index: int) -> bool:
+        """Return whether step ``index`` is explicable now; count it (and any surprise)."""
+        self.check_plan(plan_id)
+        if not 0 <= index <= len(self.steps) or self._judge is None:
+            raise MessageError(f"step {index} is not in plan {plan_id}")
+        ok = self._judge.explicable(self.model, len(self.prefix) + index)
+        if index < len(self.steps):
+            self.tally.steps += 1
+        if not ok:
+            self.tally.surprised_at.append(dict(step_json(index, self.step(index)), plan_id=plan_id))
+        return ok
+
+    def summary(self) -> dict[str, Any]:
+        t = self.tally
+        return {
+            "kind": "summary",
+            "plan_id": self.plan_id or "none",
+            "steps": t.steps,
+            "explanations": t.explanations,
+            "features": self.features,
+            "surprises": len(t.surprised_at),
+            "surprised_at": [{k: v for k, v in s.items() if k != "plan_id"} for s in t.surprised_at],
+            "plans": t.plans,
+        }
+
+
+def summary_line(summary: dict[str, Any]) -> str:
+    """Return the closing line of the demo (its format is relied upon)."""
+    s = summary
+    return (
+        f"summary: steps={s['steps']} explanations={s['explanations']} "
+        f"features={s['features']} surprises={s['surprises']}"
+    )
