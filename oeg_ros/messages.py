@@ -127,6 +127,15 @@ def plan_id_for(run: str, seq: int) -> str:
     return f"{run}-{seq}"
 
 
+def is_older(plan_id: str, than: str | None) -> bool:
+    """Tell whether ``plan_id`` is an earlier plan of the same executor run as ``than``."""
+    if than is None:
+        return False
+    run, _, seq = plan_id.rpartition("-")
+    run2, _, seq2 = than.rpartition("-")
+    return bool(run) and run == run2 and seq.isdigit() and seq2.isdigit() and int(seq) < int(seq2)
+
+
 def step_json(index: int, step: Step | None) -> dict[str, Any]:
     """Return the JSON of step ``index``; ``None`` is the end of the plan (action null)."""
     if step is None:

@@ -8,14 +8,14 @@ explicable to it at that moment; an inexplicable step is a surprise.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import ModelError
 from .explicability import Judge, Mode
 from .features import Change, apply_changes
-from .messages import DuplicateMessage, MessageError, StaleMessage, step_json
+from .messages import DuplicateMessage, MessageError, StaleMessage, is_older, step_json
 from .model import Model, Step
 from .planning import Oracle
 
@@ -42,6 +42,8 @@ class Observer:
         self.prefix: tuple[Step, ...] = ()
         self.steps: tuple[Step, ...] = ()
         self.retired: set[str] = set()
+        self.offered: dict[str, tuple[tuple[Step, ...], tuple[Step, ...]]] = {}
+        self.held: dict[tuple[str, int], tuple[tuple[Change, ...], Any]] = {}
         self.heard: set[tuple[str, int]] = set()
         self.tally = Tally()
         self._judge: Judge | None = None
@@ -50,33 +52,79 @@ class Observer:
     def features(self) -> int:
         return len(self.told)
 
-    def plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
-        """Watch a new plan; ``prefix`` is what the robot executed before it."""
-        if plan_id == self.plan_id:
-            raise DuplicateMessage(f"plan {plan_id} is already the current plan")
-        if plan_id in self.retired:
+    def offer(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
+        """Take in a plan; it becomes current when its first step is seen (messages may overtake)."""
+        if plan_id == self.plan_id or plan_id in self.offered:
+            raise DuplicateMessage(f"plan {plan_id} was received already")
+        if self.is_stale(plan_id):
             raise StaleMessage(f"plan {plan_id} was replaced already")
+        self.offered[plan_id] = (tuple(prefix), tuple(steps))
+
+    def is_stale(self, plan_id: str) -> bool:
+        return plan_id in self.retired or is_older(plan_id, self.plan_id)
+
+    def knows(self, plan_id: str) -> bool:
+        return plan_id == self.plan_id or plan_id in self.offered
+
+    def switch(self, plan_id: str) -> list[Any]:
+        """Make ``plan_id`` current if it is not; return the notes of explanations applied on the way.
+
+        Explanations still held for other plans (an old plan's, or a late
+        joiner's history) are taken in now: the person heard them earlier.
+        """
+        if self.is_stale(plan_id):
+            raise StaleMessage(f"message for the old plan {plan_id}")
+        if plan_id == self.plan_id:
+            return []
+        if plan_id not in self.offered:
+            raise StaleMessage(f"message for plan {plan_id}, which was never received")
         if self.plan_id is not None:
             self.retired.add(self.plan_id)
-        self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
+        for old in [k for k in self.offered if k != plan_id]:
+            self.retired.add(old)
+            del self.offered[old]
+        self.prefix, self.steps = self.offered.pop(plan_id)
+        self.plan_id = plan_id
         self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode)
         self.tally.plans += 1
+        return self._take(lambda key: key[0] != plan_id)
 
     def check_plan(self, plan_id: str) -> None:
         if plan_id != self.plan_id:
             raise StaleMessage(f"message for plan {plan_id}, not the current plan {self.plan_id}")
 
-    def hear(self, plan_id: str, index: int, changes: Sequence[Change]) -> list[Change]:
-        """Take in one explanation; return the changes that were news."""
-        if plan_id in self.retired:
+    def receive(self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None) -> None:
+        """Hold one explanation until its step comes (see :meth:`due`)."""
+        key = (plan_id, index)
+        if self.is_stale(plan_id):
             raise StaleMessage(f"explanation for the old plan {plan_id}")
-        if (plan_id, index) in self.heard:
-            raise DuplicateMessage(f"explanation for step {index} of plan {plan_id} heard already")
-        fresh = self._apply(changes)
-        self.told.update(changes)
-        self.heard.add((plan_id, index))
-        self.tally.explanations += 1
-        return fresh
+        if key in self.heard or key in self.held:
+            raise DuplicateMessage(f"explanation for step {index} of plan {plan_id} received already")
+        try:
+            apply_changes(self.model, changes)
+        except ModelError as err:
+            raise MessageError(f"explanation cannot apply to the human model: {err}") from None
+        self.held[key] = (tuple(changes), note)
+
+    def due(self, plan_id: str, index: int) -> list[Any]:
+        """Apply the held explanations of this plan up to step ``index``; return their notes in order.
+
+        Explanations are taken in at their step, not on arrival: a backlog on
+        one topic must not let the person hear e_k before seeing step k-1.
+        """
+        self.check_plan(plan_id)
+        return self._take(lambda key: key[0] == plan_id and key[1] <= index)
+
+    def _take(self, which: Callable[[tuple[str, int]], bool]) -> list[Any]:
+        notes = []
+        for key in sorted(k for k in self.held if which(k)):
+            changes, note = self.held.pop(key)
+            self._apply(changes)
+            self.told.update(changes)
+            self.heard.add(key)
+            self.tally.explanations += 1
+            notes.append(note)
+        return notes
 
     def learn(self, changes: Sequence[Change]) -> list[Change]:
         """Take in changes learned elsewhere (not counted as explanations)."""
@@ -95,8 +143,8 @@ class Observer:
         self.changes.update(fresh)
         return fresh
 
-    def has_heard(self, plan_id: str, index: int) -> bool:
-        return (plan_id, index) in self.heard
+    def has_received(self, plan_id: str, index: int) -> bool:
+        return (plan_id, index) in self.held or (plan_id, index) in self.heard
 
     def step(self, index: int) -> Step | None:
         return self.steps[index] if index < len(self.steps) else None

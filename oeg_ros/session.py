@@ -22,7 +22,15 @@ from typing import Any
 from .errors import OegError, PlanError, PlannerError
 from .explicability import Mode
 from .features import Change, apply_changes, delta, mentions
-from .messages import DuplicateMessage, MessageError, StaleMessage, changes_from_json, changes_json, step_json
+from .messages import (
+    DuplicateMessage,
+    MessageError,
+    StaleMessage,
+    changes_from_json,
+    changes_json,
+    is_older,
+    step_json,
+)
 from .model import Model, Step, validate
 from .narration import Narrator
 from .planning import Oracle
@@ -121,7 +129,7 @@ class Session:
         """Adopt a new plan and compute its whole sequence of sub-explanations."""
         if plan_id == self.plan_id:
             raise DuplicateMessage(f"plan {plan_id} is already the current plan")
-        if plan_id in self.retired:
+        if self.is_stale(plan_id):
             raise StaleMessage(f"plan {plan_id} was replaced already")
         if self.plan_id is not None:
             self.retired.add(self.plan_id)
@@ -180,10 +188,14 @@ class Session:
         self._log("info", f"plan {self.plan_id}: explanations before steps {steps} (from step {start})")
 
     # -- requests ---------------------------------------------------------------
+    def is_stale(self, plan_id: str) -> bool:
+        """Tell whether ``plan_id`` names a plan that was replaced (seen, or older in the same run)."""
+        return plan_id in self.retired or is_older(plan_id, self.plan_id)
+
     def check_plan(self, plan_id: str) -> None:
         """Raise StaleMessage unless ``plan_id`` is the current plan."""
         if plan_id != self.plan_id:
-            what = "an old" if plan_id in self.retired else "an unknown"
+            what = "an old" if self.is_stale(plan_id) else "an unknown"
             raise StaleMessage(f"message for {what} plan {plan_id} (current: {self.plan_id})")
 
     def sync(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]]) -> bool:
@@ -245,7 +257,7 @@ class Session:
 
     def learn(self, plan_id: str, changes: Sequence[Change]) -> list[Change]:
         """Apply changes the human learned elsewhere and recompute what is left of the plan."""
-        if plan_id in self.retired:
+        if self.is_stale(plan_id):
             raise StaleMessage(f"human model update for the old plan {plan_id}")
         fresh = [c for c in self._in_delta(changes, "human model update") if c not in self.known]
         if not fresh:

@@ -19,13 +19,14 @@ from .. import api, messages
 from ..cli import demo_dir
 from ..errors import OegError
 from ..model import Step, read_plan
+from ..planning import Oracle
 from .common import JsonNode, main_for
 
 
 class RoverExecutor(JsonNode):
     """Plan (or load), publish, and simulate the robot's plan."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("rover_executor", **kwargs)
         d = demo_dir()
         dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
@@ -43,7 +44,7 @@ class RoverExecutor(JsonNode):
         if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
             raise OegError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
         self.robot = api.load_pair(dom, prob)[0]
-        self.oracle = api.make_oracle(planner, timeout)
+        self.oracle = oracle or api.make_oracle(planner, timeout)
         given = read_plan(plan_file) if plan_file else None
         self.steps, self.cost = api.robot_plan(self.oracle, self.robot, given)
         self.get_logger().info(f"robot plan: {len(self.steps)} steps, cost {self.cost}")

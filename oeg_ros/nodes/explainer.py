@@ -16,6 +16,7 @@ from .. import api, messages
 from ..cli import demo_dir
 from ..errors import OegError
 from ..narration import Narrator
+from ..planning import Oracle
 from ..session import STRATEGIES, Session
 from .common import JsonNode, Worker, main_for
 
@@ -23,7 +24,7 @@ from .common import JsonNode, Worker, main_for
 class Explainer(JsonNode):
     """Explain the executor's plan to the human model, step by step."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("explainer", **kwargs)
         d = demo_dir()
         rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
@@ -40,7 +41,7 @@ class Explainer(JsonNode):
             raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         narrator = Narrator(robot, api.load_phrases(phrases or None))
-        self.session = Session(robot, human, api.make_oracle(planner, timeout), strategy, mode, narrator,
+        self.session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
                                log=self._log)
         self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
         self.pub_explanation = self.json_publisher("/explanation")
@@ -76,10 +77,11 @@ class Explainer(JsonNode):
     def _pending(self, payload: dict[str, Any]) -> None:
         s = self.session
         plan_id, index = payload["plan_id"], payload["step"]["index"]
-        if plan_id != s.plan_id and plan_id not in s.retired:
+        repeat = payload.get("attempt", 0) > 0
+        if plan_id != s.plan_id and not s.is_stale(plan_id):
             self._parked[plan_id] = payload  # its /plan is on the way (or we were just restarted)
             return
-        if plan_id == s.plan_id and index in s.cleared and payload.get("attempt", 0) > 0:
+        if repeat and (s.is_stale(plan_id) or index in s.cleared):
             return  # a re-announcement sent while we were still computing: already answered
         s.sync(plan_id, index, payload.get("record", ()))
         clearance = s.clear(plan_id, index)

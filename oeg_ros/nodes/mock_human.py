@@ -10,19 +10,23 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 from .. import api, messages
 from ..cli import demo_dir
 from ..errors import OegError, PlannerError
 from ..observer import Observer, summary_line
+from ..planning import Oracle
 from .common import JsonNode, Worker, main_for
+
+PLAN_WAIT_S = 2.0  # a /plan overtaken by its steps is already queued or about to be taken
 
 
 class MockHuman(JsonNode):
     """Observe the plan with an own human model; report surprises."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("mock_human", **kwargs)
         d = demo_dir()
         hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of this human's model")
@@ -35,11 +39,14 @@ class MockHuman(JsonNode):
         mode = self.param("explicability", "tie-robust", "tie-robust or plan (SEMANTICS.md)")
         self.transcript = self.param("transcript", False, "print the person's view on stdout")
         self.explanation_wait = self.param("explanation_wait_s", 10.0,
-                                           "longest wait for an explanation the executor says was given")
+                                           "longest wait for a message another one overtook (e.g. the "
+                                           "explanation the executor says was given for a step)")
         if mode not in ("tie-robust", "plan"):
             raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
         human = api.load_pair(rd, rp, hd, hp or None)[1]
-        self.observer = Observer(human, api.make_oracle(planner, timeout), mode)
+        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode)
+        self.summaries: list[dict[str, Any]] = []
+        self._plans: dict[str, dict[str, Any]] = {}
         self.pub_feedback = self.json_publisher("/human/feedback")
         self.worker = Worker(self, "mock-human-worker")
         # /explanation first: when both are ready, an explanation is taken before the step it precedes.
@@ -47,7 +54,6 @@ class MockHuman(JsonNode):
         self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
         self.json_subscription("/plan_step", self.on_step)
         self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
-        self.summaries: list[dict[str, Any]] = []
 
     def close(self) -> None:
         self.worker.stop()
@@ -63,28 +69,39 @@ class MockHuman(JsonNode):
     # -- worker jobs -----------------------------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
-        self.observer.plan(plan_id, prefix, steps)
-        why = f" (replanned: {payload['reason']})" if payload.get("reason") else ""
-        self.say(f"plan {plan_id}: {len(steps)} steps, cost {payload['cost']}{why}")
+        self.observer.offer(plan_id, prefix, steps)
+        self._plans[plan_id] = payload
 
     def _explanation(self, payload: dict[str, Any]) -> None:
         changes = messages.changes_from_json(payload["changes"])
-        self.observer.hear(payload["plan_id"], payload["step"]["index"], changes)
-        tag = "" if payload["minimal"] else "  [fallback: not minimal]"
-        self.say(f"  >> {payload['sentence']}{tag}")
+        self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload)
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.observer.learn(messages.changes_from_json(payload["changes"]))
         self.say(f"  (learned {len(fresh)} change(s) elsewhere)")
 
+    def _tell(self, notes: list[Any]) -> None:
+        for note in notes:
+            tag = "" if note["minimal"] else "  [fallback: not minimal]"
+            self.say(f"  >> {note['sentence']}{tag}")
+
     def _step(self, payload: dict[str, Any]) -> None:
         obs = self.observer
         plan_id, index, status = payload["plan_id"], payload["step"]["index"], payload["status"]
-        obs.check_plan(plan_id)
+        if not obs.is_stale(plan_id) and not obs.knows(plan_id):
+            self._await(lambda: obs.knows(plan_id), "/plan", PLAN_WAIT_S)  # the plan message may be overtaken
+        was = obs.plan_id
+        notes = obs.switch(plan_id)
+        if obs.plan_id != was:
+            plan = self._plans.pop(plan_id, {})
+            why = f" (replanned: {plan['reason']})" if plan.get("reason") else ""
+            self.say(f"plan {plan_id}: {len(obs.steps)} steps, cost {plan.get('cost', '?')}{why}")
+        self._tell(notes)
         step = obs.step(index)
         if status == "EXECUTING":
-            if payload.get("explained") and not obs.has_heard(plan_id, index):
-                self._await_explanation(plan_id, index)
+            if payload.get("explained") and not obs.has_received(plan_id, index):
+                self._await(lambda: obs.has_received(plan_id, index), "/explanation", self.explanation_wait)
+            self._tell(obs.due(plan_id, index))
             try:
                 verdict: bool | None = obs.judge(plan_id, index)
             except PlannerError as err:
@@ -103,21 +120,21 @@ class MockHuman(JsonNode):
             self.pub_feedback(summary)
             self.say(summary_line(summary))
 
-    def _await_explanation(self, plan_id: str, index: int) -> None:
-        """Take explanations out of turn until the one for this step is in (bounded)."""
-        deadline = time.monotonic() + self.explanation_wait
+    def _await(self, done: Callable[[], bool], topic: str, wait: float) -> None:
+        """Run jobs of ``topic`` out of turn until ``done()`` (bounded); the others keep their order."""
+        deadline = time.monotonic() + wait
         held = []
-        while not self.observer.has_heard(plan_id, index) and time.monotonic() < deadline:
+        while not done() and time.monotonic() < deadline:
             job = self.worker.get(timeout=max(0.0, deadline - time.monotonic()))
             if job is None:
                 break
-            if job[0] == "/explanation":
-                self.guard(*job[:2], *job[2])
+            if job[0] == topic:
+                self.guard(job[0], job[1], *job[2])
             else:
                 held.append(job)
         self.worker.hold(held)
-        if not self.observer.has_heard(plan_id, index):
-            self.get_logger().warning(f"explanation for step {index} of plan {plan_id} never arrived")
+        if not done():
+            self.get_logger().warning(f"waited {wait:g} s for a message on {topic} in vain")
 
 
 def main(argv: list[str] | None = None) -> int:

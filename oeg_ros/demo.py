@@ -1,0 +1,207 @@
+"""``oeg demo``: run the three nodes as separate processes and print what the human experiences.
+
+This module only launches processes (as a user would with ``ros2 run``) and
+relays the mock human's transcript; it imports no ROS code. Every run gets
+its own ROS_DOMAIN_ID with discovery limited to this machine, so two demos
+(or a demo and the tests) never talk to each other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from .cli import Exit, demo_dir
+
+STRATEGIES = ("oeg", "oeg-minimal", "mce", "mme", "none")
+SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
+NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = subparsers.add_parser("demo", help="run executor, explainer and mock human on ROS 2 and narrate the plan")
+    d = demo_dir()
+    p.add_argument("--robot-domain", default=str(d / "demo_robot_domain.pddl"), help="robot's PDDL domain (M^R)")
+    p.add_argument("--robot-problem", default=str(d / "demo_problem.pddl"), help="robot's PDDL problem")
+    p.add_argument("--human-domain", default=str(d / "demo_human_domain.pddl"), help="human's PDDL domain (M^H)")
+    p.add_argument("--human-problem", default=None, help="human's PDDL problem (default: the robot's)")
+    p.add_argument("--strategy", choices=STRATEGIES, default="oeg", help="'none' shows what would surprise")
+    p.add_argument("--explicability", choices=["tie-robust", "plan"], default="tie-robust")
+    p.add_argument("--phrases", default=None, help="YAML narration phrases (default: the demo's, on the demo models)")
+    p.add_argument("--planner", choices=["symk", "fd"], default="symk")
+    p.add_argument("--planner-timeout", type=float, default=120.0, help="seconds per planner call")
+    p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
+    p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
+    p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
+    p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
+    p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
+    p.set_defaults(func=run)
+
+
+def node_command(name: str) -> list[str]:
+    """Return the console script next to this Python (what ``ros2 run oeg_ros <name>`` starts)."""
+    script = Path(sys.executable).parent / name
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    return [sys.executable, "-m", f"oeg_ros.nodes.{NODES[name]}"]
+
+
+def ros_args(params: dict[str, object]) -> list[str]:
+    out = ["--ros-args"]
+    for key, value in params.items():
+        if isinstance(value, bool):
+            text = "true" if value else "false"
+        elif isinstance(value, str):
+            text = "''" if value == "" else value
+        else:
+            text = str(value)
+        out += ["-p", f"{key}:={text}"]
+    return out
+
+
+def demo_env(domain_id: int | None, log_dir: str) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id if domain_id is not None else random.randrange(1, 102))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.setdefault("ROS_LOG_DIR", log_dir)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def default_phrases(args: argparse.Namespace) -> str:
+    """Return the demo's phrase file when running the demo's robot model, else '' (generic sentences)."""
+    d = demo_dir()
+    own = d / "demo_phrases.yaml"
+    if Path(args.robot_domain).resolve() == (d / "demo_robot_domain.pddl").resolve() and own.is_file():
+        return str(own)
+    return ""
+
+
+def commands(args: argparse.Namespace) -> dict[str, list[str]]:
+    models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
+    human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
+    planning = {"planner": args.planner, "planner_timeout_s": float(args.planner_timeout)}
+    return {
+        "explainer": node_command("explainer") + ros_args(
+            {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
+             "phrases": args.phrases if args.phrases is not None else default_phrases(args)}),
+        "mock_human": node_command("mock_human") + ros_args(
+            {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
+        "rover_executor": node_command("rover_executor") + ros_args(
+            {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
+             "min_subscribers": 2}),
+    }
+
+
+class Demo:
+    """The three processes, the relayed transcript and the summary it ends with."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        self.args = args
+        self.tmp = tempfile.TemporaryDirectory(prefix="oeg-demo-")
+        self.env = demo_env(args.domain_id, self.tmp.name)
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+        self.logs: dict[str, Path] = {}
+        self.summary: tuple[int, int, int, int] | None = None
+        self.finished = threading.Event()
+
+    def start(self) -> None:
+        # The executor waits until both others subscribe to /plan_step, so it starts last.
+        for name, cmd in commands(self.args).items():
+            self.logs[name] = Path(self.tmp.name) / f"{name}.log"
+            err = None if self.args.verbose else self.logs[name].open("w")
+            out = subprocess.PIPE if name == "mock_human" else err
+            self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=err, text=True,
+                                                start_new_session=True)
+        threading.Thread(target=self._relay, daemon=True).start()
+
+    def _relay(self) -> None:
+        stream = self.procs["mock_human"].stdout
+        assert stream is not None
+        for line in stream:
+            print(line.rstrip("\n"), flush=True)
+            m = SUMMARY.match(line.strip())
+            if m:
+                self.summary = tuple(int(x) for x in m.groups())  # type: ignore[assignment]
+                self.finished.set()
+        self.finished.set()
+
+    def wait(self) -> str | None:
+        """Wait for the summary; return the name of a node that died first, if one did."""
+        deadline = time.monotonic() + self.args.run_timeout
+        while not self.finished.wait(0.2):
+            for name, proc in self.procs.items():
+                if proc.poll() is not None:
+                    return name
+            if time.monotonic() > deadline:
+                return "timeout"
+        return None
+
+    def stop(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+    def tail(self, name: str, lines: int = 5) -> str:
+        path = self.logs.get(name)
+        if path is None or not path.is_file():
+            return ""
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+
+
+def run(args: argparse.Namespace) -> int:
+    demo = Demo(args)
+    env = demo.env
+    human = args.human_domain or args.robot_domain
+    print(f"oeg demo: strategy {args.strategy}; ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, discovery on localhost only")
+    print(f"  robot model: {args.robot_domain} + {args.robot_problem}")
+    print(f"  human model: {human} + {args.human_problem or args.robot_problem}")
+    print("  (the explainer computes every sub-explanation before the first step; this can take a while)",
+          flush=True)
+    try:
+        demo.start()
+        dead = demo.wait()
+    except KeyboardInterrupt:
+        demo.stop()
+        return 130
+    if dead is not None and demo.summary is None:
+        code = demo.procs[dead].returncode if dead in demo.procs else None
+        demo.stop()
+        if dead == "timeout":
+            print(f"oeg demo: error: no summary within {args.run_timeout:g} s", file=sys.stderr)
+            return Exit.FAILURE
+        print(f"oeg demo: error: {dead} exited with code {code} before the plan finished:", file=sys.stderr)
+        print(demo.tail(dead), file=sys.stderr)
+        return int(code) if code else Exit.FAILURE
+    demo.stop()
+    if demo.summary is None:
+        print("oeg demo: error: the mock human ended without a summary", file=sys.stderr)
+        return Exit.FAILURE
+    surprises = demo.summary[3]
+    if surprises:
+        print(f"oeg demo: the human was surprised {surprises} time(s)", file=sys.stderr)
+        return Exit.FAILURE
+    return Exit.OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .cli import main as cli_main
+
+    return cli_main(["demo", *(argv if argv is not None else sys.argv[1:])])
