@@ -67,12 +67,18 @@ class Narrator:
         self.phrases = phrases or Phrases()
 
     def sentence(self, changes: Sequence[Change], step: Step | None) -> str:
-        """Return one sentence: the step it precedes, then each change bound to that step."""
+        """Return one sentence: the step it precedes, then each change bound to that step.
+
+        Conditions are said before effects ("I can only ... when ...; after
+        I ..., ..."), which reads as cause and consequence; the set itself is
+        unchanged.
+        """
         if step is None:
             lead = "Before I report that I am done"
         else:
             lead = f"Before I {self.action_phrase(step)}"
-        clauses = [self.clause(c, step) for c in changes]
+        ordered = sorted(changes, key=lambda c: (_ORDER[c.feature.kind], c.key))
+        clauses = [self.clause(c, step) for c in ordered]
         return f"{lead}: " + "; ".join(clauses) + "."
 
     def action_phrase(self, step: Step) -> str:
@@ -83,29 +89,44 @@ class Narrator:
             return f"{step.action.replace('_', ' ')} ({', '.join(step.args)})" if step.args else step.action
         return _SLOT.sub(lambda m: binding.get(m.group(1), m.group(1)), template)
 
+    def action_ref(self, action: str, step: Step | None, atom: Atom | None = None) -> str:
+        """Name another action than the step's: its phrase, binding only the objects the atom is about."""
+        template = self.phrases.actions.get(action)
+        if template is None:
+            return action.replace("_", " ")
+        schema = self.model.action(action)
+        about = set(atom[1:]) if atom else set()
+        binding = {p: a for p, a in self._binding(action, step).items() if p in about}
+        types = dict(schema.params)
+        return _SLOT.sub(lambda m: binding.get(m.group(1), _a(types.get(m.group(1), "thing"))), template)
+
+    def _binding(self, action: str, step: Step | None) -> dict[str, str]:
+        schema = self.model.action(action)
+        if step is None:
+            return {}
+        if step.action == action:
+            return {p: a for (p, _), a in zip(schema.params, step.args)}
+        # Another action's parameter reads as the step's object of the same
+        # type when there is exactly one ("calibrated(camera0, rover0)").
+        own = self.model.action(step.action).params
+        by_type: dict[str, set[str]] = {}
+        for (_, t), a in zip(own, step.args):
+            by_type.setdefault(t, set()).add(a)
+        return {p: next(iter(by_type[t])) for p, t in schema.params if len(by_type.get(t, ())) == 1}
+
     def _bind(self, atom: Atom, action: str | None, step: Step | None) -> list[str]:
-        binding: dict[str, str] = {}
-        types: dict[str, str] = {}
-        if action is not None:
-            schema = self.model.action(action)
-            types = dict(schema.params)
-            if step is not None and step.action == action:
-                binding = {p: a for (p, _), a in zip(schema.params, step.args)}
-            elif step is not None:
-                # Another action's parameter reads as the step's object of the
-                # same type when there is exactly one ("calibrated(camera0, rover0)").
-                own = self.model.action(step.action).params
-                by_type: dict[str, list[str]] = {}
-                for (_, t), a in zip(own, step.args):
-                    by_type.setdefault(t, []).append(a)
-                binding = {p: by_type[t][0] for p, t in schema.params if len(set(by_type.get(t, []))) == 1}
-        return [binding.get(x, f"a {types.get(x, 'thing')}" if x.startswith("?") else x) for x in atom[1:]]
+        if action is None:
+            return list(atom[1:])
+        types = dict(self.model.action(action).params)
+        binding = self._binding(action, step)
+        return [binding.get(x, _a(types.get(x, "thing")) if x.startswith("?") else x) for x in atom[1:]]
 
     def statement(self, atom: Atom, action: str | None, step: Step | None) -> str:
         args = self._bind(atom, action, step)
         template = self.phrases.predicates.get(atom[0])
         if template is None:
             return f"{atom[0].replace('_', ' ')}({', '.join(args)})" if args else atom[0].replace("_", " ")
+
         def fill(m: re.Match[str]) -> str:
             slot = m.group(1)
             return args[int(slot)] if slot.isdigit() and int(slot) < len(args) else m.group(0)
@@ -114,26 +135,36 @@ class Narrator:
 
     def clause(self, change: Change, step: Step | None) -> str:
         f, adding = change.feature, change.change == "add"
+        own = step is not None and f.action == step.action
+        act = "do this" if own else self.action_ref(f.action or "", step, f.atom)
         if f.kind is Kind.COST:
-            return f"{_verb(f.action)} costs {f.value}" if adding else f"{_verb(f.action)} does not cost {f.value}"
+            return f"to {act} costs {f.value}" if adding else f"to {act} does not cost {f.value}"
         assert f.atom is not None
         stmt = self.statement(f.atom, f.action, step)
-        own = step is not None and f.action == step.action
-        act = "this" if own else _verb(f.action)
         if f.kind is Kind.PRECONDITION:
-            return f"{stmt} must hold first" if adding and own else (
-                f"{act} can only be done when {stmt}" if adding else f"{act} does not need {stmt}"
-            )
+            return f"I can only {act} when {stmt}" if adding else f"I can {act} even when it is not true that {stmt}"
         if f.kind is Kind.NEGATIVE_PRECONDITION:
-            return f"{act} can only be done when not {stmt}" if adding else f"{act} can be done even when {stmt}"
+            return f"I can only {act} when it is not true that {stmt}" if adding else f"I can {act} even when {stmt}"
+        done = "after this" if own else f"after I {act}"
         if f.kind is Kind.ADD_EFFECT:
-            return f"{act} makes {stmt} true" if adding else f"{act} does not make {stmt} true"
+            return f"{done}, {stmt}" if adding else f"{done}, it is not necessarily true that {stmt}"
         if f.kind is Kind.DELETE_EFFECT:
-            return f"{act} makes {stmt} no longer true" if adding else f"{act} leaves {stmt} as it is"
+            return f"{done}, it is no longer true that {stmt}" if adding else f"{done}, it is still true that {stmt}"
         if f.kind is Kind.INIT:
-            return f"at the start, {stmt} was already true" if adding else f"at the start, {stmt} was not true"
+            return f"at the start, {stmt}" if adding else f"at the start, it was not true that {stmt}"
         return f"the mission also requires that {stmt}" if adding else f"the mission does not require that {stmt}"
 
 
-def _verb(action: str | None) -> str:
-    return (action or "").replace("_", " ")
+_ORDER = {
+    Kind.GOAL: 0,
+    Kind.INIT: 1,
+    Kind.PRECONDITION: 2,
+    Kind.NEGATIVE_PRECONDITION: 3,
+    Kind.ADD_EFFECT: 4,
+    Kind.DELETE_EFFECT: 5,
+    Kind.COST: 6,
+}
+
+
+def _a(noun: str) -> str:
+    return ("an " if noun[:1] in "aeiou" else "a ") + noun
