@@ -1,0 +1,35 @@
+# Parameters of the oeg_ros nodes:
+#   ros2 run oeg_ros explainer --ros-args --params-file config/params.yaml
+# Model files left out default to the shipped demo scenario (config/demo_*);
+# set robot_domain, robot_problem, human_domain, human_problem to use others.
+# All parameters are read once at start-up (read-only).
+
+rover_executor:
+  ros__parameters:
+    plan_file: ""               # IPC plan to run; empty: an optimal plan of M^R
+    planner: symk               # symk or fd (optimal planners)
+    planner_timeout_s: 60.0
+    step_duration_s: 1.0        # simulated seconds per step (tests use 0)
+    wait_for_explainer: true    # wait for clearance on /explainer/status before each step
+    clearance_timeout_s: 60.0   # then execute anyway, log it and count it on /diagnostics
+    announce_period_s: 1.0      # re-announce a PENDING step this often while waiting
+    fail_at_step: -1            # inject one failure at this step of the first plan (-1: off)
+    min_subscribers: 0          # start once /plan_step has this many subscribers ...
+    discovery_timeout_s: 30.0   # ... or after this long
+
+explainer:
+  ros__parameters:
+    human_problem: ""           # empty: the robot's problem
+    strategy: oeg               # oeg, oeg-minimal, mce, mme or none
+    explicability: tie-robust   # tie-robust or plan (SEMANTICS.md)
+    planner: symk
+    planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
+
+mock_human:
+  ros__parameters:
+    human_problem: ""
+    explicability: tie-robust
+    planner: symk
+    planner_timeout_s: 60.0
+    transcript: false           # print what the person experiences on stdout (oeg demo sets it)
+    explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step

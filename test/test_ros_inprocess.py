@@ -1,0 +1,103 @@
+"""In-process tier: the three nodes in one executor on an isolated domain, on the shipped demo scenario."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_ros_support import Recorder, domain_id
+
+from oeg_ros import api
+
+pytestmark = pytest.mark.ros
+RUN_TIMEOUT_S = 300.0  # generous: planner calls on a loaded 2-core machine; we wait on a condition
+
+
+@pytest.fixture(scope="module")
+def oracle() -> Any:
+    """One planner cache for the module: same models each time, and the nodes only ever add to it."""
+    return api.make_oracle("symk", 120.0)
+
+
+@pytest.fixture(autouse=True)
+def _ros_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "ros_log"))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+
+
+@pytest.fixture
+def run(oracle: Any) -> Iterator[Any]:
+    """Return run(strategy): the nodes' traffic, recorded until the mock human's summary."""
+    from rclpy.parameter import Parameter
+
+    from oeg_ros.nodes.executor import RoverExecutor
+    from oeg_ros.nodes.explainer import Explainer
+    from oeg_ros.nodes.mock_human import MockHuman
+
+    opened: list[tuple[Recorder, list[Any]]] = []
+
+    def go(strategy: str) -> Recorder:
+        rec = Recorder(domain_id())
+        nodes: list[Any] = []
+        opened.append((rec, nodes))
+
+        def params(**kw: Any) -> list[Parameter]:
+            return [Parameter(k, value=v) for k, v in kw.items()]
+
+        nodes.append(Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy=strategy)))
+        nodes.append(MockHuman(oracle, context=rec.ctx))
+        nodes.append(RoverExecutor(oracle, context=rec.ctx,
+                                   parameter_overrides=params(step_duration_s=0.0, min_subscribers=3)))
+        for n in nodes:
+            rec.executor.add_node(n)
+        nodes[-1].start()
+        rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the mock human's summary")
+        assert rec.invalid == []
+        return rec
+
+    yield go
+    for rec, nodes in opened:
+        for n in nodes:
+            n.close()
+            n.destroy_node()
+        rec.close()
+
+
+def test_with_oeg_every_explanation_arrives_before_its_step_and_nothing_surprises(run: Any) -> None:
+    rec = run("oeg")
+    explanations = rec.of("/explanation")
+    assert explanations, "the demo scenario needs explanations"
+    assert rec.order_problems() == []
+    executing = rec.of("/plan_step", status="EXECUTING")
+    assert {e["step"]["index"] for e in explanations} == {s["step"]["index"] for s in executing if s["explained"]}
+    assert all(s["cleared"] for s in executing)
+    assert all(e["strategy"] == "oeg" and e["minimal"] for e in explanations)
+    summary = rec.summaries()[-1]
+    assert summary["surprises"] == 0
+    assert summary["explanations"] == len(explanations)
+    assert summary["features"] == sum(len(e["changes"]) for e in explanations)
+    assert summary["steps"] == len(rec.of("/plan")[0]["steps"])
+    verdicts = rec.of("/human/feedback", kind="verdict")
+    assert len(verdicts) == summary["steps"] + 1 and all(v["explicable"] for v in verdicts)
+
+
+def test_without_explanations_the_human_is_surprised(run: Any) -> None:
+    rec = run("none")
+    assert rec.of("/explanation") == []
+    summary = rec.summaries()[-1]
+    assert summary["surprises"] >= 1 and summary["explanations"] == 0
+    surprising = {v["step"]["index"] for v in rec.of("/human/feedback", kind="verdict") if v["explicable"] is False}
+    assert surprising == {s["index"] for s in summary["surprised_at"]}
+
+
+def test_with_mce_the_whole_explanation_arrives_before_step_0(run: Any) -> None:
+    rec = run("mce")
+    explanations = rec.of("/explanation")
+    assert [e["step"]["index"] for e in explanations] == [0]
+    assert rec.order_problems() == []
+    first = next(i for i, (t, p) in enumerate(rec.events) if t == "/plan_step" and p["status"] == "EXECUTING")
+    assert any(t == "/explanation" for t, _ in rec.events[:first])
+    assert rec.summaries()[-1]["surprises"] == 0

@@ -1,0 +1,184 @@
+"""The explainer's and the mock human's bookkeeping, without ROS (a search planner stands in for symk)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_ros_support import timeout_backend, ucs_backend, write_tiny
+
+from oeg_ros import api
+from oeg_ros.features import Change, delta
+from oeg_ros.messages import DuplicateMessage, StaleMessage, changes_json
+from oeg_ros.model import Step, parse_plan
+from oeg_ros.observer import Observer
+from oeg_ros.planning import Oracle
+from oeg_ros.session import Session
+
+PLAN = parse_plan("""
+(calibrate rover0 cam0 w0)
+(move rover0 w0 w1)
+(take_image rover0 cam0 w1)
+(move rover0 w1 w0)
+(communicate rover0 w1 w0)
+""")
+BASE = Change.from_json({"kind": "precondition", "action": "communicate", "atom": "(base ?b)", "change": "add"})
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any]:
+    files = write_tiny(tmp_path_factory.mktemp("tiny"))
+    return api.load_pair(files["robot_domain"], files["robot_problem"], files["human_domain"])
+
+
+def session(pair: tuple[Any, Any], strategy: str = "oeg", backend: Any = ucs_backend) -> Session:
+    return Session(pair[0], pair[1], Oracle(backend, timeout=5.0), strategy)
+
+
+def run_plan(s: Session, plan_id: str, start: int = 0) -> dict[int, Any]:
+    """Clear every step from ``start``; return the explanations by step."""
+    out = {}
+    for k in range(start, s.n + 1):
+        c = s.clear(plan_id, k)
+        if c.explanation is not None:
+            out[k] = c.explanation
+    return out
+
+
+def record(plan_id: str, given: dict[int, Any]) -> list[dict[str, Any]]:
+    return [{"plan_id": plan_id, "index": k, "changes": changes_json(e.changes)} for k, e in given.items()]
+
+
+def test_oeg_explains_just_before_the_two_surprising_steps(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    given = run_plan(s, "run-1")
+    assert sorted(given) == [0, 3]
+    assert [c.feature.atom for c in given[0].changes] == [("calibrated", "?c")]
+    assert given[3].changes == (BASE,)
+    assert all(e.minimal and e.strategy == "oeg" and e.sentence.startswith("Before I") for e in given.values())
+    assert s.known == set(delta(*pair))
+
+
+def test_restarted_session_resumes_from_the_executor_record_without_repeating(pair: tuple[Any, Any]) -> None:
+    first = session(pair)
+    first.start_plan("run-1", (), PLAN)
+    before = {k: first.clear("run-1", k).explanation for k in range(2)}
+    given = {k: e for k, e in before.items() if e is not None}
+    assert sorted(given) == [0]
+    for pending in (2, 3):  # killed while step 1 or step 2 ran
+        again = session(pair)
+        again.start_plan("run-1", (), PLAN)
+        assert again.sync("run-1", pending, record("run-1", given))
+        assert sorted(run_plan(again, "run-1", pending)) == [3]
+
+
+def test_sync_with_what_the_session_did_itself_changes_nothing(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    given = {0: s.clear("run-1", 0).explanation}
+    assert not s.sync("run-1", 1, record("run-1", given))
+
+
+def test_replanned_plan_restarts_explanations_from_what_the_human_knows(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    assert sorted(run_plan_until(s, "run-1", 1)) == [0]
+    s.start_plan("run-2", PLAN[:1], PLAN[1:])  # step 1 failed; the world is after step 0
+    given = run_plan(s, "run-2")
+    assert sorted(given) == [2] and given[2].changes == (BASE,)
+    with pytest.raises(StaleMessage):
+        s.clear("run-1", 2)
+
+
+def run_plan_until(s: Session, plan_id: str, last: int) -> dict[int, Any]:
+    return {k: e for k in range(last + 1) if (e := s.clear(plan_id, k).explanation) is not None}
+
+
+def test_human_model_update_makes_a_later_explanation_unnecessary(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    assert s.clear("run-1", 0).explanation is not None
+    assert s.learn("run-1", [BASE]) == [BASE]
+    assert run_plan(s, "run-1", 1) == {}
+    with pytest.raises(DuplicateMessage):
+        s.learn("run-1", [BASE])
+
+
+def test_planner_timeout_clears_the_step_with_a_complete_fallback_not_minimal(pair: tuple[Any, Any]) -> None:
+    s = session(pair, backend=timeout_backend)
+    s.start_plan("run-1", (), PLAN)
+    assert s.schedule is None and s.timeouts == 1
+    given = run_plan(s, "run-1")
+    # No difference touches calibrate, so all that remain are given at once; nothing is left after.
+    assert sorted(given) == [0] and not given[0].minimal
+    assert set(given[0].changes) == set(delta(*pair))
+
+
+def test_stale_and_duplicate_requests_are_refused(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-2", (), PLAN)
+    s.clear("run-2", 0)
+    with pytest.raises(DuplicateMessage):
+        s.clear("run-2", 0)
+    with pytest.raises(DuplicateMessage):
+        s.start_plan("run-2", (), PLAN)
+    for old in ("run-1", "other-7"):
+        with pytest.raises(StaleMessage):
+            s.clear(old, 1)
+    with pytest.raises(StaleMessage):
+        s.start_plan("run-1", (), PLAN)
+
+
+@pytest.mark.parametrize(("strategy", "steps"), [("mce", [0]), ("mme", [0]), ("none", []), ("oeg-minimal", [0, 3])])
+def test_each_strategy_explains_where_it_should(pair: tuple[Any, Any], strategy: str, steps: list[int]) -> None:
+    s = session(pair, strategy)
+    s.start_plan("run-1", (), PLAN)
+    assert sorted(run_plan(s, "run-1")) == steps
+
+
+def test_plan_invalid_in_the_explainers_robot_model_is_cleared_without_explanations(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN[1:])
+    assert s.broken and run_plan(s, "run-1") == {}
+
+
+def watch(observer: Observer, plan_id: str, steps: tuple[Step, ...], given: dict[int, Any]) -> list[int]:
+    """Let the observer see the plan with the given explanations; return the surprising steps."""
+    observer.offer(plan_id, (), steps)
+    for k, e in given.items():
+        observer.receive(plan_id, k, e.changes, e)
+    observer.switch(plan_id)
+    surprises = []
+    for k in range(len(steps) + 1):
+        observer.due(plan_id, k)
+        if not observer.judge(plan_id, k):
+            surprises.append(k)
+    return surprises
+
+
+def test_observer_is_surprised_without_explanations_and_not_with_oeg(pair: tuple[Any, Any]) -> None:
+    oracle = Oracle(ucs_backend, timeout=5.0)
+    assert watch(Observer(pair[1], oracle), "run-1", PLAN, {}) == [0, 3]
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    obs = Observer(pair[1], oracle)
+    assert watch(obs, "run-1", PLAN, run_plan(s, "run-1")) == []
+    assert obs.summary()["surprises"] == 0 and obs.summary()["explanations"] == 2
+
+
+def test_observer_hears_an_explanation_at_its_step_not_when_it_arrives(pair: tuple[Any, Any]) -> None:
+    obs = Observer(pair[1], Oracle(ucs_backend, timeout=5.0))
+    obs.offer("run-1", (), PLAN)
+    obs.receive("run-1", 3, (BASE,))
+    obs.switch("run-1")
+    assert obs.due("run-1", 2) == [] and BASE not in obs.changes
+    assert obs.due("run-1", 3) == [None] and BASE in obs.changes
+    with pytest.raises(DuplicateMessage):
+        obs.receive("run-1", 3, (BASE,))
+
+
+def test_tiny_scenario_files_are_written(tmp_path: Path) -> None:
+    files = write_tiny(tmp_path)
+    assert all(Path(p).is_file() for p in files.values())

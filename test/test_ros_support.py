@@ -1,0 +1,216 @@
+"""Shared helpers of the ROS tests (no tests here): a tiny scenario, a recorder node, isolated domains."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from oeg_ros import messages
+from oeg_ros.model import Model, State, Step
+from oeg_ros.planning import PlanResult, Status
+
+# A rover that must calibrate before imaging and send from its base. The
+# human believes neither: calibrating (step 0) and driving back (step 3)
+# both surprise, so OEG explains twice, before steps 0 and 3.
+TINY_ROBOT = """
+(define (domain tinyrover)
+  (:requirements :strips :typing)
+  (:types rover waypoint camera)
+  (:predicates (at ?r - rover ?w - waypoint) (link ?x - waypoint ?y - waypoint)
+               (calibrated ?c - camera) (on_board ?c - camera ?r - rover)
+               (have_image ?r - rover ?w - waypoint) (communicated ?w - waypoint) (base ?w - waypoint))
+  (:action move :parameters (?r - rover ?x - waypoint ?y - waypoint)
+    :precondition (and (at ?r ?x) (link ?x ?y))
+    :effect (and (not (at ?r ?x)) (at ?r ?y)))
+  (:action calibrate :parameters (?r - rover ?c - camera ?w - waypoint)
+    :precondition (and (on_board ?c ?r) (at ?r ?w))
+    :effect (calibrated ?c))
+  (:action take_image :parameters (?r - rover ?c - camera ?w - waypoint)
+    :precondition (and (at ?r ?w) (on_board ?c ?r) (calibrated ?c))
+    :effect (and (have_image ?r ?w) (not (calibrated ?c))))
+  (:action communicate :parameters (?r - rover ?w - waypoint ?b - waypoint)
+    :precondition (and (have_image ?r ?w) (at ?r ?b) (base ?b))
+    :effect (communicated ?w)))
+"""
+TINY_HUMAN = (
+    TINY_ROBOT.replace("(on_board ?c ?r) (calibrated ?c))", "(on_board ?c ?r))")
+    .replace("(at ?r ?b) (base ?b))", "(at ?r ?b))")
+)
+TINY_PROBLEM = """
+(define (problem tiny1) (:domain tinyrover)
+  (:objects rover0 - rover w0 w1 - waypoint cam0 - camera)
+  (:init (at rover0 w0) (link w0 w1) (link w1 w0) (on_board cam0 rover0) (base w0))
+  (:goal (communicated w1)))
+"""
+assert "(on_board ?c ?r) (calibrated ?c)" not in TINY_HUMAN and "(base ?b))" not in TINY_HUMAN
+
+
+def write_tiny(dir_: Path) -> dict[str, str]:
+    """Write the tiny scenario; return node parameters naming its files."""
+    files = {"robot_domain": TINY_ROBOT, "human_domain": TINY_HUMAN, "robot_problem": TINY_PROBLEM}
+    out = {}
+    for key, text in files.items():
+        path = dir_ / f"tiny_{key}.pddl"
+        path.write_text(text)
+        out[key] = str(path)
+    return out
+
+
+# -- a planner for unit tests: uniform-cost search, no subprocess ------------------------
+
+
+def _ground_steps(model: Model) -> list[Step]:
+    parents = dict(model.types)
+
+    def isa(t: str | None, target: str) -> bool:
+        while t is not None:
+            if t == target:
+                return True
+            t = parents.get(t)
+        return target == "object"
+
+    out = []
+    for a in model.actions:
+        domains = [[o for o, t in model.objects if isa(t, pt)] for _, pt in a.params]
+        out += [Step(a.name, tuple(args)) for args in itertools.product(*domains)]
+    return out
+
+
+def ucs_backend(model: Model, state: State, timeout: float = 0.0) -> PlanResult:
+    """Return an optimal plan by uniform-cost search (tiny models only)."""
+    ground = [(s, model.ground(s)) for s in _ground_steps(model)]
+    tie = itertools.count()
+    frontier: list[tuple[int, int, State, tuple[Step, ...]]] = [(0, next(tie), state, ())]
+    best = {state: 0}
+    while frontier:
+        cost, _, s, plan = heapq.heappop(frontier)
+        if cost > best.get(s, cost):
+            continue
+        if model.goal <= s:
+            return PlanResult(Status.SOLVED, cost, plan)
+        for step, ga in ground:
+            if ga.applicable(s):
+                ns, nc = ga.apply(s), cost + ga.cost
+                if nc < best.get(ns, nc + 1):
+                    best[ns] = nc
+                    heapq.heappush(frontier, (nc, next(tie), ns, (*plan, step)))
+    return PlanResult(Status.UNSOLVABLE)
+
+
+def timeout_backend(model: Model, state: State, timeout: float = 0.0) -> PlanResult:
+    return PlanResult(Status.TIMEOUT, message="planner timed out (simulated)")
+
+
+# -- ROS isolation -----------------------------------------------------------------------
+
+_ids = itertools.count()
+
+
+def domain_id() -> int:
+    """Return a ROS_DOMAIN_ID for one test: differs per test and (likely) per concurrent test process."""
+    return (os.getpid() * 7 + next(_ids) * 13) % 100 + 1
+
+
+def ros_env(log_dir: Path, domain: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOG_DIR=str(log_dir),
+               PYTHONUNBUFFERED="1")
+    env.pop("ROS_STATIC_PEERS", None)
+    return env
+
+
+class Recorder:
+    """A node on its own context that records every oeg_ros message in arrival order."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from std_msgs.msg import String
+
+        from oeg_ros.nodes.common import QOS
+
+        self.String = String
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = Node("recorder", context=self.ctx)
+        self.events: list[tuple[str, dict[str, Any]]] = []
+        self.invalid: list[tuple[str, str]] = []
+        self.diag: dict[str, dict[str, str]] = {}
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self._pubs: dict[str, Any] = {}
+        # /explanation first: when both are ready it is taken before /plan_step.
+        for topic in sorted(messages.TOPICS, key=lambda t: t != "/explanation"):
+            self.node.create_subscription(String, topic, self._recorder(topic), QOS[topic])
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+
+    def _recorder(self, topic: str) -> Callable[[Any], None]:
+        schema = messages.TOPICS[topic]
+
+        def record(msg: Any) -> None:
+            try:
+                self.events.append((topic, messages.decode(schema, msg.data)))
+            except messages.MessageError as err:
+                self.invalid.append((topic, str(err)))
+
+        return record
+
+    def _on_diag(self, msg: Any) -> None:
+        for st in msg.status:
+            self.diag[st.name.removeprefix("oeg_ros: ")] = {kv.key: kv.value for kv in st.values}
+
+    def publisher(self, topic: str) -> Any:
+        """Return a raw String publisher on an oeg_ros topic, with that topic's QoS."""
+        from oeg_ros.nodes.common import QOS
+
+        if topic not in self._pubs:
+            self._pubs[topic] = self.node.create_publisher(self.String, topic, QOS[topic])
+        return self._pubs[topic]
+
+    def publish(self, topic: str, text: str) -> None:
+        """Publish raw text on an oeg_ros topic (for injecting bad messages)."""
+        self.publisher(topic).publish(self.String(data=text))
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str) -> None:
+        """Spin until ``cond()`` holds; fail with the recent traffic after ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout:g} s waiting for {what}; last events:\n"
+                                     + self.dump(15))
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def of(self, topic: str, **match: Any) -> list[dict[str, Any]]:
+        return [p for t, p in self.events if t == topic and all(p.get(k) == v for k, v in match.items())]
+
+    def summaries(self) -> list[dict[str, Any]]:
+        return self.of("/human/feedback", kind="summary")
+
+    def dump(self, last: int = 40) -> str:
+        return "\n".join(f"{t} {json.dumps(p)[:300]}" for t, p in self.events[-last:])
+
+    def order_problems(self) -> list[str]:
+        """Return every explanation not received before its step was EXECUTING (should be none)."""
+        seen: set[tuple[str, int]] = set()
+        problems = []
+        for topic, p in self.events:
+            if topic == "/explanation":
+                seen.add((p["plan_id"], p["step"]["index"]))
+            elif topic == "/plan_step" and p["status"] == "EXECUTING" and p.get("explained"):
+                if (p["plan_id"], p["step"]["index"]) not in seen:
+                    problems.append(f"step {p['step']['index']} of {p['plan_id']} ran before its explanation")
+        return problems
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
