@@ -26,7 +26,7 @@ from typing import Any
 import pytest
 
 from oeg_ros import api
-from oeg_ros.explicability import Judge
+from oeg_ros.explicability import Judge, Mode
 from oeg_ros.features import Change, Kind, apply_changes, delta, gamma
 from oeg_ros.model import Atom, Model, State, Step
 from oeg_ros.planning import Oracle, PlanResult, Status
@@ -332,9 +332,9 @@ class RecordingBackend:
         return dup
 
 
-def recorded_oracle(planner: str = PLANNER, timeout: float = 120.0) -> Oracle:
+def recorded_oracle(planner: str = PLANNER, timeout: float = 120.0, jobs: int = 1) -> Oracle:
     """A real oracle (``api.make_oracle``) whose backend records every query."""
-    oracle = api.make_oracle(planner, timeout)
+    oracle = api.make_oracle(planner, timeout, jobs)
     oracle.backend = RecordingBackend(oracle.backend)
     return oracle
 
@@ -428,10 +428,10 @@ def _keeps(judge: Judge, human: Model, known: frozenset[Change], sub: frozenset[
 
 
 def check_online(robot: Model, human: Model, plan: Sequence[Step], parts: Parts, strategy: str,
-                 oracle: Oracle | None = None, brute: bool = True) -> None:
+                 oracle: Oracle | None = None, brute: bool = True, mode: Mode = Mode.TIE_ROBUST) -> None:
     """Necessary, sufficient (every step and the end), and for ``brute`` monotonicity and minimality."""
     n = len(plan)
-    judge = Judge(oracle or checking_oracle(), plan)
+    judge = Judge(oracle or checking_oracle(), plan, mode)
     steps = [t for t, _ in parts]
     assert steps == sorted(set(steps)), f"sub-explanations not in strictly increasing step order: {steps}"
     assert all(0 <= t <= n for t in steps), steps
@@ -469,12 +469,12 @@ def check_online(robot: Model, human: Model, plan: Sequence[Step], parts: Parts,
 
 
 def check_up_front(robot: Model, human: Model, plan: Sequence[Step], parts: Parts, strategy: str,
-                   oracle: Oracle | None = None, brute: bool = True) -> None:
+                   oracle: Oracle | None = None, brute: bool = True, mode: Mode = Mode.TIE_ROBUST) -> None:
     """mce: π* optimal in M^H+E; mme: also in every model between; both smallest (brute force)."""
     check_changes(robot, human, parts)
     assert len(parts) <= 1 and all(t == 0 for t, _ in parts), f"{strategy} is given once, before step 1"
     e = frozenset(c for _, cs in parts for c in cs)
-    judge = Judge(oracle or checking_oracle(), plan)
+    judge = Judge(oracle or checking_oracle(), plan, mode)
     d = frozenset(delta(robot, human))
 
     def good(sub: frozenset[Change]) -> bool:
@@ -490,18 +490,31 @@ def check_up_front(robot: Model, human: Model, plan: Sequence[Step], parts: Part
 
 
 def check_result(robot: Model, human: Model, strategy: str, plan: Sequence[Step], parts: Parts,
-                 oracle: Oracle | None = None, brute: bool = True) -> None:
+                 oracle: Oracle | None = None, brute: bool = True, mode: Mode = Mode.TIE_ROBUST) -> None:
+    """Every property of SEMANTICS.md for one result; ``oracle`` defaults to a fresh reference oracle.
+
+    In mode ``plan`` the reference search stands in for "the planner", so
+    use it there only where every optimal plan is unique.
+    """
     if strategy in ONLINE:
-        check_online(robot, human, plan, parts, strategy, oracle, brute)
+        check_online(robot, human, plan, parts, strategy, oracle, brute, mode)
     else:
-        check_up_front(robot, human, plan, parts, strategy, oracle, brute)
+        check_up_front(robot, human, plan, parts, strategy, oracle, brute, mode)
+
+
+def check_run(robot: Model, human: Model, result: Result, oracle: Oracle | None = None, brute: bool = True) -> None:
+    """:func:`check_result` on a :class:`Result`."""
+    assert result.total_features == sum(len(p.changes) for p in result.parts)
+    check_result(robot, human, result.strategy, result.plan, parts_of(result), oracle, brute, result.mode)
 
 
 def check_json_result(robot: Model, human: Model, data: dict[str, Any], oracle: Oracle | None = None,
                       brute: bool = True) -> None:
+    """:func:`check_result` on the JSON of ``oeg explain --json``."""
     plan, parts = parts_from_json(data)
     assert data["total_features"] == sum(len(cs) for _, cs in parts)
-    check_result(robot, human, data["strategy"], plan, parts, oracle, brute)
+    mode = Mode(data.get("explicability", "tie-robust"))
+    check_result(robot, human, data["strategy"], plan, parts, oracle, brute, mode)
 
 
 # --------------------------------------------------------------------------
@@ -521,10 +534,9 @@ def solve(scenario: Any) -> Any:
             oracle = oracles.setdefault(name, recorded_oracle())
             res = api.explain(pair.robot, pair.human, strategy, oracle, pair.plan).result
             assert res.strategy == strategy
-            assert res.total_features == sum(len(p.changes) for p in res.parts)
             if pair.plan is not None:
                 assert res.plan == pair.plan
-            check_result(pair.robot, pair.human, strategy, res.plan, parts_of(res))
+            check_run(pair.robot, pair.human, res)
             assert_no_repeated_queries(oracle)
             results[(name, strategy)] = res
         return results[(name, strategy)]

@@ -101,6 +101,34 @@ def test_explain_uses_the_given_plan_and_phrase_file(capsys: pytest.CaptureFixtu
     check_json_result(pair.robot, pair.human, data)
 
 
+def test_paper_faithful_mode_names_the_planner_and_its_version(capsys: pytest.CaptureFixture[str],
+                                                               scenario: Any) -> None:
+    # Every optimal plan in every model between M^H and M^R is unique here, so
+    # "the plan the planner returns" does not depend on tie-breaking.
+    pair = scenario("shortcut")
+    code, out, err = oeg(capsys, "explain", *model_args(pair), "--strategy", "oeg-minimal", "--explicability", "plan",
+                         "--json", "--quiet")
+    assert code == Exit.OK, err
+    data = json.loads(out)
+    assert data["explicability"] == "plan"
+    assert "symk" in data["planner"] and any(ch.isdigit() for ch in data["planner"])
+    assert changes_of(data) == [(0, ["add precondition short (q)"])]
+    check_json_result(pair.robot, pair.human, data)
+
+
+def test_nothing_to_explain_is_an_empty_list_for_up_front_strategies_too(capsys: pytest.CaptureFixture[str],
+                                                                          scenario: Any) -> None:
+    pair = scenario("tie-ba")
+    for strategy in ("mme", "oeg"):
+        code, out, err = oeg(capsys, "explain", *model_args(pair), "--plan", pair.files["plan"], "--strategy", strategy,
+                             "--json", "--quiet")
+        assert code == Exit.OK, err
+        data = json.loads(out)
+        assert data["explanations"] == [] and data["total_features"] == 0
+        assert [s["args"] for s in data["plan"]] == [["b"], ["a"]]
+        check_json_result(pair.robot, pair.human, data)
+
+
 def test_explain_prints_a_transcript_without_json(capsys: pytest.CaptureFixture[str], scenario: Any) -> None:
     pair = scenario("keys")
     code, out, err = oeg(capsys, "explain", *model_args(pair), "--plan", pair.files["plan"], "--strategy", "mce",

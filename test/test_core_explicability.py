@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from conftest import STRATEGIES, assert_no_repeated_queries, recorded_oracle, show, shown
+from conftest import STRATEGIES, assert_no_repeated_queries, check_run, recorded_oracle, show, shown
 
 from oeg_ros.explicability import Judge
 from oeg_ros.features import apply_changes, delta, is_vacuous
@@ -53,6 +53,7 @@ def test_delete_effect_re_added_by_the_same_action_is_never_explained(scenario: 
     for strategy in ("mce", "oeg-minimal"):
         rec = Reconciler(pair.robot, pair.human, res.plan, oracle, naive=True)
         got = rec.run(strategy, res.plan_cost)
+        check_run(pair.robot, pair.human, got)
         assert vac not in got.changes
         assert got.total_features == 1
     assert_no_repeated_queries(oracle)

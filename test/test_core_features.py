@@ -207,3 +207,21 @@ def test_only_a_delete_effect_that_the_same_action_re_adds_is_vacuous(pair: tupl
     (c,) = delta(readd, human_readd)
     assert show(c) == "add delete_effect move (at ?from)"
     assert is_vacuous(c, readd, human_readd)
+
+
+def test_names_are_lowercase_whatever_case_the_pddl_uses(tmp_path: Path) -> None:
+    from conftest import KEYS_PROBLEM, KEYS_ROBOT
+
+    dom = KEYS_ROBOT.replace(
+        "(:action pick :parameters (?k - key) :precondition (and) :effect (has ?k))",
+        "(:action Pick :parameters (?K - Key) :precondition (and) :effect (HAS ?K))",
+    ).replace("(has ?k - key)", "(HAS ?k - Key)")
+    prob = KEYS_PROBLEM.replace("k1 - key", "K1 - KEY").replace("(fits k1 d1)", "(Fits K1 d1)")
+    assert dom != KEYS_ROBOT and prob != KEYS_PROBLEM
+    robot, _ = api.load_pair(write(tmp_path, "d.pddl", dom), write(tmp_path, "p.pddl", prob))
+    assert F("add_effect", "pick", "(has ?k)") in gamma(robot)
+    assert F("init", None, "(fits k1 d1)") in gamma(robot)
+    assert ("k1", "key") in robot.objects
+    for f in gamma(robot):
+        text = json.dumps(Change(f, "add").to_json())
+        assert text == text.lower()

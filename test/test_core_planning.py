@@ -8,6 +8,7 @@ import pytest
 from conftest import (
     STRATEGIES,
     RecordingBackend,
+    check_run,
     checking_oracle,
     recorded_oracle,
     reference_backend,
@@ -68,7 +69,7 @@ def test_same_model_and_state_is_never_sent_to_the_planner_twice(scenario: Any) 
     # A whole set of strategy runs sharing the oracle: still no query twice.
     plan = pair.plan
     for strategy in STRATEGIES:
-        Reconciler(pair.robot, pair.human, plan, oracle).run(strategy, 4)
+        check_run(pair.robot, pair.human, Reconciler(pair.robot, pair.human, plan, oracle).run(strategy, 4))
     assert rec.repeats() == []
     assert oracle.stats.planner_calls == len(rec.queries) > 1
 
@@ -87,6 +88,7 @@ def test_real_strategy_runs_send_each_query_once_and_count_every_call(scenario: 
     pair = scenario("shortcut")
     oracle = recorded_oracle()
     run = api.explain(pair.robot, pair.human, "oeg", oracle)
+    check_run(pair.robot, pair.human, run.result)
     assert oracle.backend.repeats() == []
     assert oracle.stats.planner_calls == len(oracle.backend.queries) >= 1
     data = run.to_json(Narrator(pair.robot))

@@ -15,6 +15,7 @@ from conftest import (
     STRATEGIES,
     assert_no_repeated_queries,
     check_online,
+    check_run,
     check_up_front,
     checking_oracle,
     parts_of,
@@ -23,6 +24,7 @@ from conftest import (
     shown,
 )
 
+from oeg_ros import api
 from oeg_ros.explicability import Judge
 from oeg_ros.features import Change, apply_changes, delta
 from oeg_ros.strategies import Reconciler
@@ -154,3 +156,17 @@ def test_every_strategy_answers_every_scenario(solve: Any) -> None:
     for name in ("keys", "shortcut", "travel", "vacuous", "unsolvable", "end-goal"):
         for strategy in STRATEGIES:
             assert solve(name, strategy).strategy == strategy
+
+
+def test_parallel_candidate_checks_give_the_same_answers(scenario: Any, solve: Any) -> None:
+    # --jobs 2: candidates are checked two at a time in worker processes; the
+    # first passing candidate in tie order must still win.
+    pair = scenario("keys")
+    oracle = recorded_oracle(jobs=2)
+    try:
+        for strategy in ("oeg", "mce"):
+            res = api.explain(pair.robot, pair.human, strategy, oracle, pair.plan).result
+            check_run(pair.robot, pair.human, res)
+            assert parts_of(res) == parts_of(solve("keys", strategy)), strategy
+    finally:
+        oracle.backend.inner.close()
