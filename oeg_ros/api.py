@@ -48,6 +48,7 @@ def make_oracle(
 
     return Oracle(
         UPBackend(planner, jobs),
+        plan_backend=UPBackend(planner, 1, deterministic=True),
         timeout=timeout,
         jobs=jobs,
         progress=progress,
@@ -61,7 +62,9 @@ def robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step] | None) -> tup
     if plan is not None:
         check_steps(robot, plan)
         return tuple(plan), check_robot_plan(oracle, robot, plan)
-    res = oracle.h(robot, robot.init)
+    # The planner's own plan, from the deterministic configuration: the same
+    # input gives the same robot plan (and so the same story) every run.
+    res = oracle.returned_plan(robot, robot.init)
     if not res.solvable or res.plan is None or res.cost is None:
         raise PlanError("the robot model M^R has no plan to its goal")
     return res.plan, res.cost
@@ -91,6 +94,13 @@ def explain(
     """Run ``strategy`` for the robot plan (computed when not given)."""
     start = time.monotonic()
     steps, cost = robot_plan(oracle, robot, plan)
+    if Mode(mode) is Mode.PLAN:
+        own = oracle.returned_plan(robot, robot.init)
+        if own.plan != steps:
+            raise PlanError(
+                "in explicability mode 'plan' the robot plan must be the plan the planner returns for M^R "
+                "(compare `oeg plan`); give no --plan, or use --explicability tie-robust"
+            )
     rec = Reconciler(robot, human, steps, oracle, Mode(mode), progress=progress)
     try:
         result = rec.run(strategy, cost)

@@ -175,6 +175,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return Exit.USAGE
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:
+        # The reader went away (`oeg plan | head`): not an error of ours.
+        sys.stderr.close()
+        return Exit.OK
 
 
 if __name__ == "__main__":

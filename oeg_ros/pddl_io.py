@@ -18,6 +18,10 @@ from .model import ActionSchema, Atom, Model, State, Step
 from .planning import PlanResult, Status
 
 ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
+# SymK's default bidirectional search picks directions by measured time, so
+# among optimal plans it returns a different one from run to run. Forward
+# search is deterministic; A*/LM-cut (fd) is deterministic already.
+DETERMINISTIC = {"symk": {"symk_search_config": "sym_fw()"}, "fd": {}}
 
 
 def _up() -> Any:
@@ -160,12 +164,14 @@ class UPBackend:
     with ``jobs == 1`` calls run in this process under a lock.
     """
 
-    def __init__(self, planner: str = "symk", jobs: int = 1) -> None:
+    def __init__(self, planner: str = "symk", jobs: int = 1, deterministic: bool = False) -> None:
         if planner not in ENGINES:
             raise ModelError(f"unknown planner {planner!r}; choose one of {', '.join(ENGINES)}")
         self.planner = planner
         self.engine_name = ENGINES[planner]
         self.jobs = max(1, jobs)
+        self.deterministic = deterministic
+        self.params: dict[str, str] = dict(DETERMINISTIC[planner]) if deterministic else {}
         self._lock = threading.Lock()
         self._pool: Any = None
 
@@ -174,14 +180,15 @@ class UPBackend:
 
         dist = {"symk": "up-symk", "fd": "up-fast-downward"}[self.planner]
         try:
-            return f"{self.engine_name} ({dist} {version(dist)})"
+            extra = f", {self.params['symk_search_config']}" if self.params else ""
+            return f"{self.engine_name} ({dist} {version(dist)}{extra})"
         except PackageNotFoundError:
             return self.engine_name
 
     def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
         if self.jobs == 1:
             with self._lock:
-                return solve(self.engine_name, model, state, timeout)
+                return solve(self.engine_name, model, state, timeout, self.params)
         with self._lock:
             if self._pool is None:
                 import multiprocessing
@@ -191,7 +198,7 @@ class UPBackend:
                 ctx = multiprocessing.get_context("spawn")
                 self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
         try:
-            result: PlanResult = self._pool.submit(solve, self.engine_name, model, state, timeout).result()
+            result: PlanResult = self._pool.submit(solve, self.engine_name, model, state, timeout, self.params).result()
         except Exception as err:  # noqa: BLE001 - a dead worker becomes a status
             return PlanResult(Status.ERROR, message=f"{self.engine_name} worker failed: {_one_line(err)}")
         return result
@@ -205,16 +212,19 @@ class UPBackend:
 _ENGINES: dict[str, Any] = {}
 
 
-def solve(engine_name: str, model: Model, state: State, timeout: float) -> PlanResult:
+def solve(
+    engine_name: str, model: Model, state: State, timeout: float, params: dict[str, str] | None = None
+) -> PlanResult:
     """Run one planner call in this process (UP writes its files to a fresh temporary directory)."""
     start = time.monotonic()
+    key = engine_name + repr(sorted((params or {}).items()))
     try:
         shortcuts = _up()
-        engine = _ENGINES.get(engine_name)
+        engine = _ENGINES.get(key)
         if engine is None:
-            engine = shortcuts.OneshotPlanner(name=engine_name)
+            engine = shortcuts.OneshotPlanner(name=engine_name, params=dict(params or {}))
             _keep_files_in_tempdir(engine)
-            _ENGINES[engine_name] = engine
+            _ENGINES[key] = engine
         problem = to_up_problem(model, state, shortcuts.get_environment())
         res = engine.solve(problem, timeout=timeout)
     except Exception as err:  # noqa: BLE001 - a crashing engine becomes a status

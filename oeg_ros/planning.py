@@ -102,6 +102,9 @@ class Oracle:
     use_bounds: bool = True
     progress: Callable[[Stats], None] | None = None
     deadline: float | None = None  # time.monotonic() after which no call starts
+    # Answers returned_plan(); must be deterministic, since the plan itself
+    # (not just its cost) is the answer there. Defaults to ``backend``.
+    plan_backend: Backend | None = None
     stats: Stats = field(default_factory=Stats)
 
     def __post_init__(self) -> None:
@@ -161,7 +164,7 @@ class Oracle:
                 if hit is not None:
                     self.stats.cache_hits += 1
                     return hit
-        return self._call(model, state, key, store_returned=True)
+        return self._call(model, state, key, store_returned=True, backend=self.plan_backend)
 
     def map(self, fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
         """Apply ``fn`` to ``items`` on up to ``jobs`` threads, keeping order."""
@@ -180,14 +183,21 @@ class Oracle:
             self._models.setdefault(mid, model)
         return mid
 
-    def _call(self, model: Model, state: State, key: tuple[int, State], store_returned: bool) -> PlanResult:
+    def _call(
+        self,
+        model: Model,
+        state: State,
+        key: tuple[int, State],
+        store_returned: bool,
+        backend: Backend | None = None,
+    ) -> PlanResult:
         start = time.monotonic()
         budget = self.timeout
         if self.deadline is not None:
             budget = min(budget, self.deadline - start)
             if budget <= 0:
                 raise PlannerError("time budget exhausted before the next planner call", timeout=True)
-        res = self.backend(model, state, budget)
+        res = (backend or self.backend)(model, state, budget)
         elapsed = time.monotonic() - start
         with self._lock:
             self.stats.planner_calls += 1

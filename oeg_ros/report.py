@@ -86,6 +86,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--transcript", default="p01:oeg",
                    help="PROBLEM:STRATEGY whose readable transcript is written ('' for none)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--replot", action="store_true", help="only redraw results.png from the results.csv in --out")
     p.set_defaults(func=run)
 
 
@@ -93,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
     from .cli import Exit
 
     say = _progress(not args.quiet)
+    if args.replot:
+        return replot(args)
     strategies = _names(args.strategies, STRATEGIES, "strategy")
     modes = [Mode(m) for m in _names(args.modes, MODES, "mode")]
     sections: list[Section] = []
@@ -133,6 +136,30 @@ def run(args: argparse.Namespace) -> int:
             meta["elapsed_s"] = time.monotonic() - t0
             write_outputs(out, sections, meta, transcripts)
     say(f"done in {time.monotonic() - t0:.0f} s; wrote {out}/results.md, results.csv, results.png")
+    return Exit.OK
+
+
+def replot(args: argparse.Namespace) -> int:
+    """Redraw results.png from results.csv (same figures, current drawing code)."""
+    from .cli import Exit
+    from .report_plot import plot
+
+    out = Path(args.out)
+    if not (out / "results.csv").is_file():
+        print(f"oeg report: {out / 'results.csv'} not found", file=sys.stderr)
+        return Exit.USAGE
+    sections: dict[str, Section] = {}
+    for r in read_csv(out / "results.csv"):
+        pair = AUTHORS_PAIR if r["section"] == "rovers" and r["paper_total"] else ("", "")
+        sec = sections.setdefault(r["section"], Section(r["section"], r["section"], Path(pair[0]), Path(pair[1]), []))
+        if r["problem"] not in [n for n, _ in sec.problems]:
+            sec.problems.append((r["problem"], Path(r["problem"])))
+        parts, total, largest = (int(r[k] or 0) for k in ("parts", "total", "largest"))
+        sec.rows.append(Row(r["problem"], r["strategy"], r["mode"], r["status"], int(r["plan_length"] or 0),
+                            parts, total, largest, float(r["mean"] or 0),
+                            int(r["planner_calls"]), int(r["cache_hits"]), float(r["wall_s"])))
+    meta = _machine(args, _command(args))
+    plot(out / "results.png", list(sections.values()), meta, size=(WIDTH, HEIGHT), dpi=DPI)
     return Exit.OK
 
 

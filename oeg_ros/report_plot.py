@@ -52,6 +52,9 @@ def plot(path: Path, sections: Sequence[Section], meta: dict[str, object], size:
                     continue
                 v = getattr(r, what)
                 top = max(top, v)
+                if v == 0:  # a real zero, not a missing bar
+                    ax.plot(x, 0.12, marker="o", mfc="white", color=COLOURS.get(strategy, "grey"), markersize=4)
+                    continue
                 ax.bar(x, v, width * 0.95, color=COLOURS.get(strategy, "grey"), hatch=HATCH.get(mode, ".."),
                        edgecolor="white" if not HATCH.get(mode) else "black", linewidth=0.4)
             if what == "total":
@@ -86,8 +89,9 @@ def plot(path: Path, sections: Sequence[Section], meta: dict[str, object], size:
         handles += [Line2D([], [], color="black", marker="D", markersize=5, label="paper MCE"),
                     Line2D([], [], color="black", marker="*", markersize=8, label="paper OEG"),
                     Line2D([], [], color="black", linestyle="--", label="paper OEG largest part")]
+    handles.append(Line2D([], [], color="grey", marker="o", mfc="white", linestyle="", label="zero"))
     handles.append(Line2D([], [], color="grey", marker="x", linestyle="", mew=1.5, label="timeout / error"))
-    fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), 6), fontsize=10, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 7), fontsize=10, frameon=False)
     fig.suptitle(f"Explanation sizes, ours vs the seed paper — planner {meta['planner']}, "
                  f"timeout {float(meta['timeout']):g} s per run", fontsize=13)  # type: ignore[arg-type]
     fig.savefig(path, dpi=dpi)

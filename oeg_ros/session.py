@@ -259,7 +259,10 @@ class Session:
         """Apply changes the human learned elsewhere and recompute what is left of the plan."""
         if self.is_stale(plan_id):
             raise StaleMessage(f"human model update for the old plan {plan_id}")
-        fresh = [c for c in self._in_delta(changes, "human model update") if c not in self.known]
+        relevant = self._in_delta(changes, "human model update")
+        if not relevant:
+            raise MessageError("human model update names no difference between the robot and human models")
+        fresh = [c for c in relevant if c not in self.known]
         if not fresh:
             raise DuplicateMessage("human model update tells nothing new")
         self.known.update(fresh)

@@ -27,6 +27,7 @@ class SubExplanation:
 
     step: int
     changes: tuple[Change, ...]
+    minimal: bool = True  # False: no subset qualified, all remaining differences are given
 
 
 @dataclass(frozen=True)
@@ -94,14 +95,16 @@ class Reconciler:
         return Result(strategy, self.mode, self.plan, cost, tuple(parts))
 
     # -- up-front baselines -------------------------------------------------
-    def _up_front(self, changes: Changes) -> list[SubExplanation]:
+    def _up_front(self, changes: Changes | None) -> list[SubExplanation]:
+        if changes is None:
+            return [SubExplanation(0, sort_changes(self.relevant), minimal=False)]
         return [SubExplanation(0, sort_changes(changes))] if changes else []
 
-    def mce(self) -> Changes:
-        """Return a smallest E such that π* is optimal in M^H + E."""
+    def mce(self) -> Changes | None:
+        """Return a smallest E such that π* is optimal in M^H + E (None: no E qualifies)."""
         return self._first(self._candidates(self.relevant, None, 0), lambda e: self._good(e))
 
-    def mme(self) -> Changes:
+    def mme(self) -> Changes | None:
         """Return a smallest E such that π* stays optimal in M^H + E' for all E ⊆ E' ⊆ Δ."""
         return self._first(
             self._candidates(self.relevant, None, 0),
@@ -135,7 +138,14 @@ class Reconciler:
             else:
                 ok = self._explains_prefix(known, rest, lo, t)
             e = self._first(self._candidates(rest, action, 1), ok)
-            parts.append(SubExplanation(t, sort_changes(e, action)))
+            if e is None:
+                # Only possible in mode "plan", where M^R itself need not make
+                # the planner return the robot's step: say everything left.
+                self._progress(f"no subset makes step {t} explicable; giving all {len(rest)} remaining")
+                e = frozenset(rest)
+                parts.append(SubExplanation(t, sort_changes(e, action), minimal=False))
+            else:
+                parts.append(SubExplanation(t, sort_changes(e, action)))
             known |= e
             lo = t + 1
 
@@ -166,15 +176,18 @@ class Reconciler:
             for cs in combos:
                 yield frozenset(cs)
 
-    def _first(self, candidates: Iterator[Changes], ok: Callable[[Changes], bool]) -> Changes:
-        """Return the first candidate that passes, checking ``jobs`` candidates at a time."""
+    def _first(self, candidates: Iterator[Changes], ok: Callable[[Changes], bool]) -> Changes | None:
+        """Return the first candidate that passes, checking ``jobs`` candidates at a time.
+
+        None means none passed, which tie-robust semantics rules out (the
+        full Δ always qualifies) but the paper-faithful mode does not.
+        """
         jobs = max(1, self.oracle.jobs)
         checked = 0
         while True:
             window = [c for _, c in zip(range(jobs), candidates)]
             if not window:
-                # Unreachable for sound input: the full Δ always qualifies.
-                raise AssertionError("no candidate explanation passed; is the robot plan optimal in M^R?")
+                return None
             verdicts = self.oracle.map(ok, window) if jobs > 1 else [ok(window[0])]
             for cand, verdict in zip(window, verdicts):
                 checked += 1
