@@ -308,22 +308,55 @@ def reference_backend(model: Model, state: State, timeout: float = 0.0) -> PlanR
     return PlanResult(Status.UNSOLVABLE)
 
 
-class RecordingBackend:
-    """Wrap a backend; remember every (actions, goal, state) it was asked."""
+def explicable_by_definition(model: Model, plan: Sequence[Step], t: int) -> bool:
+    """SEMANTICS.md read literally, with the reference search and nothing of the Judge.
 
-    def __init__(self, inner: Any) -> None:
+    s_0 = I; s_j = a_j's effects applied to s_{j-1} (no precondition check);
+    a_t (0-based here) is explicable iff its preconditions hold in s_t,
+    h*(s_t) < ∞ and c(a_t) + h*(s_{t+1}) = h*(s_t); the end (t = n) iff s_n ⊇ G.
+    """
+    states = [model.init]
+    for step in plan:
+        a = model.action_map[step.action]
+        b = {p: x for (p, _), x in zip(a.params, step.args)}
+        states.append((states[-1] - _bind(a.delete, b)) | _bind(a.add, b))
+    if t == len(plan):
+        return model.goal <= states[t]
+    a = model.action_map[plan[t].action]
+    b = {p: x for (p, _), x in zip(a.params, plan[t].args)}
+    if not (_bind(a.pre, b) <= states[t]) or (_bind(a.neg_pre, b) & states[t]):
+        return False
+    here, after = reference_backend(model, states[t]), reference_backend(model, states[t + 1])
+    return here.cost is not None and after.cost is not None and a.cost + after.cost == here.cost
+
+
+class RecordingBackend:
+    """Wrap a backend; remember every query, tagged by the kind of answer asked for.
+
+    ``h`` queries (h*, any optimal plan) and ``plan`` queries (the planner's
+    own plan, paper-faithful mode and the robot's plan) are separate
+    questions; asking either twice for the same (actions, goal, state) is a
+    wasted planner call.
+    """
+
+    def __init__(self, inner: Any, tag: str = "h", log: list[tuple[str, object, object, State]] | None = None) -> None:
         self.inner = inner
-        self.queries: list[tuple[object, object, State]] = []
+        self.tag = tag
+        self.queries: list[tuple[str, object, object, State]] = [] if log is None else log
 
     def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
-        self.queries.append((model.actions, model.goal, state))
+        self.queries.append((self.tag, model.actions, model.goal, state))
         return self.inner(model, state, timeout)
 
     def version(self) -> str:
         return self.inner.version() if hasattr(self.inner, "version") else "recorded"
 
-    def repeats(self) -> list[tuple[object, object, State]]:
-        seen: set[tuple[object, object, State]] = set()
+    def close(self) -> None:
+        if hasattr(self.inner, "close"):
+            self.inner.close()
+
+    def repeats(self) -> list[tuple[str, object, object, State]]:
+        seen: set[tuple[str, object, object, State]] = set()
         dup = []
         for q in self.queries:
             if q in seen:
@@ -333,10 +366,19 @@ class RecordingBackend:
 
 
 def recorded_oracle(planner: str = PLANNER, timeout: float = 120.0, jobs: int = 1) -> Oracle:
-    """A real oracle (``api.make_oracle``) whose backend records every query."""
+    """A real oracle (``api.make_oracle``) whose backends record every query in one log."""
     oracle = api.make_oracle(planner, timeout, jobs)
-    oracle.backend = RecordingBackend(oracle.backend)
+    rec = RecordingBackend(oracle.backend, "h")
+    oracle.backend = rec
+    if getattr(oracle, "plan_backend", None) is not None:
+        oracle.plan_backend = RecordingBackend(oracle.plan_backend, "plan", rec.queries)
     return oracle
+
+
+def close_oracle(oracle: Oracle) -> None:
+    for b in (oracle.backend, getattr(oracle, "plan_backend", None)):
+        if hasattr(b, "close"):
+            b.close()
 
 
 def assert_no_repeated_queries(oracle: Oracle) -> None:
@@ -447,20 +489,27 @@ def check_online(robot: Model, human: Model, plan: Sequence[Step], parts: Parts,
         assert not judge.explicable(before, t), f"e_{k} given before step {t}, explicable without it (not necessary)"
         assert judge.explicable(apply_changes(human, known | e), t), f"e_{k} does not make step {t} explicable"
         rest = d - known
-        if brute and strategy == "oeg-minimal":
-            for s_ in subsets(rest, len(e) - 1):
-                assert not judge.explicable(apply_changes(human, known | s_), t), (
-                    f"e_{k} is not minimal: {[show(c) for c in s_]} also makes step {t} explicable"
-                )
+
+        def qualifies(sub: frozenset[Change], t: int = t, known: frozenset[Change] = known,
+                      rest: frozenset[Change] = rest, seg: int = seg) -> bool:
+            if strategy == "oeg-minimal":
+                return judge.explicable(apply_changes(human, known | sub), t)
+            return _keeps(judge, human, known, sub, rest, seg, t)
+
         if brute and strategy == "oeg":
             # Monotonic: the whole prefix up to t_k survives any later changes.
             assert _keeps(judge, human, known, e, rest, 0, t), (
                 f"e_{k} is not monotonic: some X ⊆ R \\ e_{k} makes a step ≤ {t} inexplicable"
             )
+        if brute:
             for s_ in subsets(rest, len(e) - 1):
-                assert not _keeps(judge, human, known, s_, rest, seg, t), (
-                    f"e_{k} is not minimal: {[show(c) for c in s_]} also qualifies"
-                )
+                assert not qualifies(s_), f"e_{k} is not minimal: {[show(c) for c in s_]} also qualifies"
+            if len(e) == 1:
+                # Tie-break: changes to a_{t_k}'s own schema first, then the sorted JSON text.
+                action = plan[t].action if t < n else None
+                order = sorted(rest, key=lambda c: (c.feature.action != action or action is None, c.key))
+                first = next(c for c in order if qualifies(frozenset({c})))
+                assert e == {first}, f"tie-break: {show(first)} comes before {show(next(iter(e)))}"
         known |= e
         lo, seg = t, t + 1
     after = apply_changes(human, known)

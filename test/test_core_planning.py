@@ -10,6 +10,7 @@ from conftest import (
     RecordingBackend,
     check_run,
     checking_oracle,
+    explicable_by_definition,
     recorded_oracle,
     reference_backend,
     subsets,
@@ -160,7 +161,7 @@ def test_both_planners_find_the_same_optimal_cost(roads: Model, planner: str) ->
 
 
 @pytest.mark.parametrize("name", ["keys", "shortcut", "vacuous", "travel", "end-goal", "unsolvable"])
-def test_bounds_never_change_an_answer(scenario: Any, name: str) -> None:
+def test_bounds_and_shortcuts_never_change_an_answer(scenario: Any, name: str) -> None:
     # Drive a bounded oracle the way the strategies do (Judge, hints, lower
     # bounds) over every model between M^H and M^R, then compare every
     # answer it holds with an unbounded search.
@@ -174,7 +175,8 @@ def test_bounds_never_change_an_answer(scenario: Any, name: str) -> None:
     for sub in subsets(d):
         m = apply_changes(pair.human, sub)
         for k in range(len(plan) + 1):
-            assert jb.explicable(m, k) == jp.explicable(m, k), (name, sorted(c.key for c in sub), k)
+            want = explicable_by_definition(m, plan, k)
+            assert jb.explicable(m, k) == jp.explicable(m, k) == want, (name, sorted(c.key for c in sub), k)
         assert jb.plan_optimal(m) == jp.plan_optimal(m)
         for s in forced_states(m, plan):
             got, want = bounded.h(m, s), reference_backend(m, s)

@@ -18,6 +18,7 @@ from conftest import (
     check_run,
     check_up_front,
     checking_oracle,
+    close_oracle,
     parts_of,
     recorded_oracle,
     show,
@@ -169,4 +170,4 @@ def test_parallel_candidate_checks_give_the_same_answers(scenario: Any, solve: A
             check_run(pair.robot, pair.human, res)
             assert parts_of(res) == parts_of(solve("keys", strategy)), strategy
     finally:
-        oracle.backend.inner.close()
+        close_oracle(oracle)
