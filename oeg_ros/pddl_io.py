@@ -20,8 +20,11 @@ from .planning import PlanResult, Status
 ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
 # SymK's default bidirectional search picks directions by measured time, so
 # among optimal plans it returns a different one from run to run. Forward
-# search is deterministic; A*/LM-cut (fd) is deterministic already.
+# search is deterministic but much slower on hard tasks (rovers p08: over
+# 300 s against 38 s), so it gets a budget and bidirectional search takes over
+# when it runs out. A*/LM-cut (fd) is deterministic already.
 DETERMINISTIC = {"symk": {"symk_search_config": "sym_fw()"}, "fd": {}}
+DETERMINISTIC_BUDGET_S = 20.0
 
 
 def _up() -> Any:
@@ -180,15 +183,26 @@ class UPBackend:
 
         dist = {"symk": "up-symk", "fd": "up-fast-downward"}[self.planner]
         try:
-            extra = f", {self.params['symk_search_config']}" if self.params else ""
+            extra = (
+                f", {self.params['symk_search_config']} for up to {DETERMINISTIC_BUDGET_S:g} s" if self.params else ""
+            )
             return f"{self.engine_name} ({dist} {version(dist)}{extra})"
         except PackageNotFoundError:
             return self.engine_name
 
     def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
+        if self.params:
+            budget = min(timeout, DETERMINISTIC_BUDGET_S)
+            res = self._run(model, state, budget, self.params)
+            if res.status is not Status.TIMEOUT or timeout <= budget:
+                return res
+            return self._run(model, state, timeout - budget, {})
+        return self._run(model, state, timeout, {})
+
+    def _run(self, model: Model, state: State, timeout: float, params: dict[str, str]) -> PlanResult:
         if self.jobs == 1:
             with self._lock:
-                return solve(self.engine_name, model, state, timeout, self.params)
+                return solve(self.engine_name, model, state, timeout, params)
         with self._lock:
             if self._pool is None:
                 import multiprocessing
@@ -198,7 +212,7 @@ class UPBackend:
                 ctx = multiprocessing.get_context("spawn")
                 self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
         try:
-            result: PlanResult = self._pool.submit(solve, self.engine_name, model, state, timeout, self.params).result()
+            result: PlanResult = self._pool.submit(solve, self.engine_name, model, state, timeout, params).result()
         except Exception as err:  # noqa: BLE001 - a dead worker becomes a status
             return PlanResult(Status.ERROR, message=f"{self.engine_name} worker failed: {_one_line(err)}")
         return result
