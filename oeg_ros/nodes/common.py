@@ -174,9 +174,14 @@ class JsonNode(Node):
         """Declare a read-only parameter with a description and return its value."""
         kinds = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
                  float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
-        desc = ParameterDescriptor(name=name, type=kinds[type(default)], description=description, read_only=True)
+        # A float also accepts an integer (`step_duration_s:=0`), so its type is checked here.
+        number = isinstance(default, float)
+        desc = ParameterDescriptor(name=name, type=kinds[type(default)], description=description, read_only=True,
+                                   dynamic_typing=number)
         value = self.declare_parameter(name, default, desc).value
-        if isinstance(default, float) and isinstance(value, int):
+        if number:
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise OegError(f"parameter {name} must be a number, not {value!r}")
             value = float(value)
         return value
 

@@ -56,8 +56,14 @@ class Explainer(JsonNode):
         self.worker.stop()
 
     def _log(self, level: str, msg: str) -> None:
+        # One call site per severity: rclpy refuses to change a call site's severity.
         log = self.get_logger()
-        {"info": log.info, "warn": log.warning, "error": log.error}.get(level, log.info)(msg)
+        if level == "error":
+            log.error(msg)
+        elif level == "warn":
+            log.warning(msg)
+        else:
+            log.info(msg)
 
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":

@@ -1,0 +1,226 @@
+"""Cross-process tier: the real console scripts as separate processes, as a user starts them.
+
+Each test has its own ROS_DOMAIN_ID, localhost-only discovery and a ROS_LOG_DIR
+in its temp dir. Waits are bounded and on conditions (a recorder node in the
+test process watches the topics), never fixed sleeps.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_ros_support import Recorder, domain_id, ros_env, write_tiny
+
+from oeg_ros.demo import node_command, ros_args
+
+pytestmark = pytest.mark.ros
+RUN_TIMEOUT_S = 240.0
+TINY_PLAN = """(calibrate rover0 cam0 w0)
+(move rover0 w0 w1)
+(take_image rover0 cam0 w1)
+(move rover0 w1 w0)
+(communicate rover0 w1 w0)
+"""
+BASE_CHANGE = {"kind": "precondition", "action": "communicate", "atom": "(base ?b)", "change": "add"}
+
+
+class Nodes:
+    """Node processes of one test; all are stopped at the end, whatever happened."""
+
+    def __init__(self, tmp: Path, domain: int) -> None:
+        self.tmp, self.env = tmp, ros_env(tmp / "ros_log", domain)
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self.logs: dict[str, list[Path]] = {}
+
+    def start(self, name: str, **params: Any) -> subprocess.Popen[bytes]:
+        n = len(self.logs.setdefault(name, []))
+        log = self.tmp / f"{name}.{n}.log"
+        self.logs[name].append(log)
+        with log.open("wb") as fh:
+            proc = subprocess.Popen(node_command(name) + ros_args(params), env=self.env, stdout=fh,
+                                    stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = proc
+        return proc
+
+    def log(self, name: str) -> str:
+        return "\n".join(p.read_text(errors="replace") for p in self.logs.get(name, []))
+
+    def alive(self, name: str) -> bool:
+        return self.procs[name].poll() is None
+
+    def stop(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+
+@pytest.fixture
+def world(tmp_path: Path) -> Iterator[tuple[Nodes, Recorder, dict[str, str]]]:
+    """Return (nodes, recorder, tiny scenario parameters) on a fresh domain."""
+    domain = domain_id()
+    os.environ.setdefault("ROS_LOG_DIR", str(tmp_path / "ros_log"))
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    nodes, rec = Nodes(tmp_path, domain), Recorder(domain)
+    files = write_tiny(tmp_path)
+    (tmp_path / "tiny.plan").write_text(TINY_PLAN)
+    files["plan_file"] = str(tmp_path / "tiny.plan")
+    try:
+        yield nodes, rec, files
+    finally:
+        nodes.stop()
+        rec.close()
+
+
+def start_all(nodes: Nodes, files: dict[str, str], **executor: Any) -> None:
+    models = {k: files[k] for k in ("robot_domain", "robot_problem")}
+    human = {**models, "human_domain": files["human_domain"]}
+    nodes.start("explainer", **human)
+    nodes.start("mock_human", **human)
+    # Explainer, mock human and the recorder: the executor starts when all three listen.
+    params = {**models, "plan_file": files["plan_file"], "step_duration_s": 0.0, "min_subscribers": 3, **executor}
+    nodes.start("rover_executor", **params)
+
+
+def explained(rec: Recorder) -> list[tuple[str, int]]:
+    return [(e["plan_id"], e["step"]["index"]) for e in rec.of("/explanation")]
+
+
+def test_demo_tells_the_story_end_to_end(tmp_path: Path) -> None:
+    env = ros_env(tmp_path / "ros_log", domain_id())
+    oeg = Path(sys.executable).parent / "oeg"
+    cmd = [str(oeg) if oeg.is_file() else sys.executable, *([] if oeg.is_file() else ["-m", "oeg_ros"])]
+    res = subprocess.run([*cmd, "demo", "--step-duration", "0", "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
+                         capture_output=True, text=True, timeout=600)
+    out = res.stdout.splitlines()
+    assert res.returncode == 0, res.stdout + res.stderr
+    m = re.fullmatch(r"summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)", out[-1])
+    assert m, out[-5:]
+    steps, explanations, features, surprises = map(int, m.groups())
+    assert surprises == 0 and explanations >= 1 and features >= explanations
+    said = [i for i, line in enumerate(out) if line.startswith("  >> Before I")]
+    ran = [i for i, line in enumerate(out) if re.match(r"\s+\d+\. ", line)]
+    assert len(said) == explanations and len(ran) == steps + 1
+    assert all("human: as expected" in out[i] for i in ran)
+    assert all(any(j == i + 1 or (j > i and all(k in said for k in range(i + 1, j))) for j in ran) for i in said)
+
+
+def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> None:
+    nodes, rec, files = world
+    start_all(nodes, files, fail_at_step=1)
+    rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the summary after the replan")
+    plans = rec.of("/plan")
+    assert len(plans) == 2 and plans[0]["plan_id"] != plans[1]["plan_id"]
+    first, second = plans
+    assert second["replaces"] == first["plan_id"]
+    assert second["prefix"] == [{"action": "calibrate", "args": ["rover0", "cam0", "w0"]}]
+    assert [s["step"]["index"] for s in rec.of("/plan_step", status="FAILED", plan_id=first["plan_id"])] == [1]
+    # e1 stays explained; the new plan gets only the explanation still needed (before driving back).
+    assert explained(rec) == [(first["plan_id"], 0), (second["plan_id"], 2)]
+    assert rec.of("/explanation")[1]["changes"] == [BASE_CHANGE]
+    assert rec.order_problems() == []
+    summary = rec.summaries()[-1]
+    assert (summary["surprises"], summary["explanations"], summary["plans"]) == (0, 2, 2)
+
+
+def test_explainer_killed_and_restarted_mid_plan_loses_and_repeats_nothing(world: Any) -> None:
+    nodes, rec, files = world
+    start_all(nodes, files, step_duration_s=1.5)
+    rec.spin_until(lambda: bool(rec.of("/explanation")), RUN_TIMEOUT_S, "the first explanation")
+    nodes.procs["explainer"].send_signal(signal.SIGKILL)
+    nodes.procs["explainer"].wait(timeout=30)
+    assert not rec.of("/plan_step", status="EXECUTING", step={"index": 3, "action": "move",
+                                                               "args": ["rover0", "w1", "w0"]}), "killed too late"
+    nodes.start("explainer", **{k: files[k] for k in ("robot_domain", "robot_problem", "human_domain")})
+    rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the summary after the restart")
+    plan_id = rec.of("/plan")[0]["plan_id"]
+    assert explained(rec) == [(plan_id, 0), (plan_id, 3)]
+    assert rec.order_problems() == []
+    assert rec.summaries()[-1]["surprises"] == 0
+    assert "no clearance" not in nodes.log("rover_executor")
+    assert "resuming from step" in nodes.log("explainer")
+
+
+def test_malformed_and_stale_messages_are_counted_and_dropped_without_a_crash(world: Any) -> None:
+    nodes, rec, files = world
+    start_all(nodes, files, step_duration_s=0.3)
+    rec.spin_until(lambda: bool(rec.of("/explanation")), RUN_TIMEOUT_S, "the first explanation")
+    plan_id = rec.of("/plan")[0]["plan_id"]
+    old = plan_id.rsplit("-", 1)[0] + "-0"
+    step0 = {"index": 0, "action": "calibrate", "args": ["rover0", "cam0", "w0"]}
+    inject = {
+        "/plan_step": ["not json", json.dumps({"plan_id": plan_id}), "x" * (300 * 1024),
+                       json.dumps({"plan_id": old, "step": step0, "status": "PENDING", "attempt": 0}),
+                       json.dumps({"plan_id": old, "step": step0, "status": "EXECUTING"})],
+        "/explainer/status": ["{", json.dumps({"plan_id": old, "index": 0, "status": "CLEARED", "changes": []})],
+        "/explanation": ["[]", json.dumps(rec.of("/explanation")[0])],  # garbage, and a duplicate
+        "/human_model/update": [json.dumps({"plan_id": plan_id, "changes": [
+            {"kind": "precondition", "action": "fly", "atom": "(wings ?r)", "change": "add"}]})],
+    }
+    readers = {"/plan_step": 3, "/explainer/status": 2, "/explanation": 2, "/human_model/update": 3}
+    for topic, n in readers.items():
+        pub = rec.publisher(topic)
+        rec.spin_until(lambda pub=pub, n=n: pub.get_subscription_count() >= n, 60, f"readers of {topic}")
+    for topic, texts in inject.items():
+        for text in texts:
+            rec.publish(topic, text)
+    rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the summary despite the garbage")
+    expected = {
+        "rover_executor": {"invalid": 1, "stale": 1},
+        "explainer": {"invalid": 3, "oversized": 1, "stale": 1},
+        "mock_human": {"invalid": 3, "oversized": 1, "stale": 1, "duplicate": 1},
+    }
+
+    def counted() -> bool:
+        return all(int(rec.diag.get(node, {}).get(k, 0)) >= v for node, want in expected.items()
+                   for k, v in want.items())
+
+    rec.spin_until(counted, 60, f"diagnostics counters {expected}; have {rec.diag}")
+    # The recorder also heard the duplicate it injected; the explainer itself gave two.
+    assert sorted(set(explained(rec))) == [(plan_id, 0), (plan_id, 3)]
+    assert rec.diag["explainer"]["explanations"] == "2" and rec.summaries()[-1]["surprises"] == 0
+    assert all(nodes.alive(n) for n in ("rover_executor", "explainer", "mock_human"))
+
+
+def test_bad_parameters_make_each_node_exit_non_zero_with_one_clear_error(tmp_path: Path) -> None:
+    files = write_tiny(tmp_path)
+    garbage = tmp_path / "garbage.pddl"
+    garbage.write_text("(define (domain broken) (:action")
+    mismatched = tmp_path / "mismatched.pddl"
+    mismatched.write_text(Path(files["human_domain"]).read_text().replace("?y", "?to"))  # move's parameter names
+    tiny = {k: files[k] for k in ("robot_domain", "robot_problem")}
+    cases = {
+        "missing file": ("explainer", {**tiny, "human_domain": str(tmp_path / "nope.pddl")}, 3, "not found"),
+        "unparsable PDDL": ("rover_executor", {**tiny, "robot_domain": str(garbage)}, 3, "cannot parse"),
+        "mismatched models": ("mock_human", {**tiny, "human_domain": str(mismatched)}, 3, "different parameters"),
+        "unknown strategy": ("explainer", {**tiny, "human_domain": files["human_domain"], "strategy": "magic"}, 2,
+                             "unknown strategy"),
+        "missing plan file": ("rover_executor", {**tiny, "plan_file": str(tmp_path / "nope.plan")}, 4,
+                              "cannot read plan file"),
+        "wrong parameter type": ("rover_executor", {**tiny, "step_duration_s": "slow"}, 2, "step_duration_s"),
+    }
+    env = ros_env(tmp_path / "ros_log", domain_id())
+    procs = {case: subprocess.Popen(node_command(node) + ros_args(params), env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True)
+             for case, (node, params, _, _) in cases.items()}
+    for case, proc in procs.items():
+        out, err = proc.communicate(timeout=120)
+        _, _, code, needle = cases[case]
+        errors = [line for line in (out + err).splitlines() if "ERROR" in line]
+        assert proc.returncode == code, (case, out, err)
+        assert len(errors) == 1 and needle in errors[0], (case, errors)
+        assert "Traceback" not in err, (case, err)
