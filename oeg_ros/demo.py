@@ -173,8 +173,11 @@ def run(args: argparse.Namespace) -> int:
     print(f"oeg demo: strategy {args.strategy}; ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, discovery on localhost only")
     print(f"  robot model: {args.robot_domain} + {args.robot_problem}")
     print(f"  human model: {human} + {args.human_problem or args.robot_problem}")
-    print("  (the explainer computes every sub-explanation before the first step; this can take a while)",
-          flush=True)
+    if args.strategy == "none":
+        print("  (no explanations: the human's surprises show what it would not have expected)", flush=True)
+    else:
+        print("  (the explainer computes every sub-explanation before the first step; this can take a while)",
+              flush=True)
     try:
         demo.start()
         dead = demo.wait()

@@ -7,9 +7,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from test_ros_support import Recorder, domain_id
+from test_ros_support import Recorder, domain_id, timeout_backend, ucs_backend, write_tiny
 
 from oeg_ros import api
+from oeg_ros.planning import Oracle
 
 pytestmark = pytest.mark.ros
 RUN_TIMEOUT_S = 300.0  # generous: planner calls on a loaded 2-core machine; we wait on a condition
@@ -39,18 +40,22 @@ def run(oracle: Any) -> Iterator[Any]:
 
     opened: list[tuple[Recorder, list[Any]]] = []
 
-    def go(strategy: str) -> Recorder:
+    def go(strategy: str, models: dict[str, str] | None = None, explainer_oracle: Any = None,
+           other_oracle: Any = None) -> Recorder:
         rec = Recorder(domain_id())
         nodes: list[Any] = []
         opened.append((rec, nodes))
+        models = models or {}
+        robot = {k: v for k, v in models.items() if k.startswith("robot_")}
 
         def params(**kw: Any) -> list[Parameter]:
             return [Parameter(k, value=v) for k, v in kw.items()]
 
-        nodes.append(Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy=strategy)))
-        nodes.append(MockHuman(oracle, context=rec.ctx))
-        nodes.append(RoverExecutor(oracle, context=rec.ctx,
-                                   parameter_overrides=params(step_duration_s=0.0, min_subscribers=3)))
+        nodes.append(Explainer(explainer_oracle or oracle, context=rec.ctx,
+                               parameter_overrides=params(strategy=strategy, **models)))
+        nodes.append(MockHuman(other_oracle or oracle, context=rec.ctx, parameter_overrides=params(**models)))
+        nodes.append(RoverExecutor(other_oracle or oracle, context=rec.ctx,
+                                   parameter_overrides=params(step_duration_s=0.0, min_subscribers=3, **robot)))
         for n in nodes:
             rec.executor.add_node(n)
         nodes[-1].start()
@@ -101,3 +106,18 @@ def test_with_mce_the_whole_explanation_arrives_before_step_0(run: Any) -> None:
     first = next(i for i, (t, p) in enumerate(rec.events) if t == "/plan_step" and p["status"] == "EXECUTING")
     assert any(t == "/explanation" for t, _ in rec.events[:first])
     assert rec.summaries()[-1]["surprises"] == 0
+
+
+def test_planner_timeout_still_clears_each_step_with_a_fallback_flagged_on_diagnostics(
+    run: Any, tmp_path: Path
+) -> None:
+    files = write_tiny(tmp_path)  # the explainer's planner always times out; the others search
+    rec = run("oeg", files, Oracle(timeout_backend, timeout=1.0), Oracle(ucs_backend, timeout=5.0))
+    explanations = rec.of("/explanation")
+    assert [(e["step"]["index"], e["minimal"]) for e in explanations] == [(0, False)]
+    assert len(explanations[0]["changes"]) == 2  # nothing touches calibrate: all that remain
+    assert all(s["cleared"] for s in rec.of("/plan_step", status="EXECUTING"))
+    assert rec.summaries()[-1]["surprises"] == 0
+    rec.spin_until(lambda: rec.diag.get("explainer", {}).get("fallbacks") == "1", 30, "the fallback on /diagnostics")
+    diag = rec.diag["explainer"]
+    assert int(diag["timeouts"]) >= 1 and diag["_level"] == "1" and "fallback" in diag["_message"]

@@ -224,3 +224,20 @@ def test_bad_parameters_make_each_node_exit_non_zero_with_one_clear_error(tmp_pa
         assert proc.returncode == code, (case, out, err)
         assert len(errors) == 1 and needle in errors[0], (case, errors)
         assert "Traceback" not in err, (case, err)
+
+
+def test_human_model_update_spares_an_explanation_the_human_no_longer_needs(world: Any) -> None:
+    nodes, rec, files = world
+    human = {**{k: files[k] for k in ("robot_domain", "robot_problem")}, "human_domain": files["human_domain"]}
+    nodes.start("explainer", **human)
+    nodes.start("mock_human", **human)
+    pub = rec.publisher("/human_model/update")  # latched: whoever starts later hears it too
+    rec.spin_until(lambda: pub.get_subscription_count() >= 3, 60, "the explainer and the human listening")
+    rec.publish("/human_model/update", json.dumps({"plan_id": "briefing-0", "changes": [BASE_CHANGE],
+                                                   "source": "a briefing before the mission"}))
+    nodes.start("rover_executor", robot_domain=files["robot_domain"], robot_problem=files["robot_problem"],
+                plan_file=files["plan_file"], step_duration_s=0.0, min_subscribers=3)
+    rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the summary")
+    assert [i for _, i in explained(rec)] == [0]  # driving back needs no explanation now
+    summary = rec.summaries()[-1]
+    assert (summary["surprises"], summary["explanations"]) == (0, 1)

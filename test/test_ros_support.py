@@ -166,7 +166,9 @@ class Recorder:
 
     def _on_diag(self, msg: Any) -> None:
         for st in msg.status:
-            self.diag[st.name.removeprefix("oeg_ros: ")] = {kv.key: kv.value for kv in st.values}
+            values = {kv.key: kv.value for kv in st.values}
+            values.update(_level=str(st.level[0] if isinstance(st.level, bytes) else st.level), _message=st.message)
+            self.diag[st.name.removeprefix("oeg_ros: ")] = values
 
     def publisher(self, topic: str) -> Any:
         """Return a raw String publisher on an oeg_ros topic, with that topic's QoS."""

@@ -91,15 +91,17 @@ class Explainer(JsonNode):
             return  # a re-announcement sent while we were still computing: already answered
         s.sync(plan_id, index, payload.get("record", ()))
         clearance = s.clear(plan_id, index)
-        if clearance.explanation is not None:
-            self.pub_explanation(clearance.explanation.payload())
-            self.get_logger().info(f"step {index}: {clearance.explanation.sentence}")
+        expl = clearance.explanation
+        if expl is not None:
+            self.pub_explanation(expl.payload())
+            self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
-            if not clearance.explanation.minimal:
-                self.diag.count("fallbacks")
-                self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
         self.pub_status(clearance.status_payload())
         self._publish_counts()
+        if expl is not None and not expl.minimal:
+            self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
+            self.diag.count("fallbacks")
+            self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
