@@ -24,6 +24,7 @@ explainer:
     explicability: tie-robust   # tie-robust or plan (SEMANTICS.md)
     planner: symk
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
+    phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
 
 mock_human:
   ros__parameters:

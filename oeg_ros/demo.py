@@ -79,15 +79,6 @@ def demo_env(domain_id: int | None, log_dir: str) -> dict[str, str]:
     return env
 
 
-def default_phrases(args: argparse.Namespace) -> str:
-    """Return the demo's phrase file when running the demo's robot model, else '' (generic sentences)."""
-    d = demo_dir()
-    own = d / "demo_phrases.yaml"
-    if Path(args.robot_domain).resolve() == (d / "demo_robot_domain.pddl").resolve() and own.is_file():
-        return str(own)
-    return ""
-
-
 def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
     human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
@@ -95,7 +86,7 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     return {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
-             "phrases": args.phrases if args.phrases is not None else default_phrases(args)}),
+             "phrases": "auto" if args.phrases is None else args.phrases}),
         "mock_human": node_command("mock_human") + ros_args(
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
         "rover_executor": node_command("rover_executor") + ros_args(

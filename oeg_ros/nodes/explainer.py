@@ -8,6 +8,7 @@ blocks a callback (nor, through a callback, the executor waiting on it).
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -35,10 +36,13 @@ class Explainer(JsonNode):
         mode = self.param("explicability", "tie-robust", "tie-robust or plan (SEMANTICS.md)")
         planner = self.param("planner", "symk", "optimal planner: symk or fd")
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
-        phrases = self.param("phrases", str(d / "demo_phrases.yaml") if (d / "demo_phrases.yaml").is_file() else "",
-                             "YAML narration phrases (empty: generic sentences)")
+        phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
+                             "auto: the demo's phrases on the demo robot model, else generic")
         if mode not in ("tie-robust", "plan"):
             raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
+        if phrases == "auto":
+            demo = Path(rd).resolve() == (d / "demo_robot_domain.pddl").resolve()
+            phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         narrator = Narrator(robot, api.load_phrases(phrases or None))
         self.session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
