@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import PlanError, PlannerError
+from .errors import ModelError, PlanError, PlannerError
 from .explicability import Mode, check_robot_plan
 from .features import check_pair
 from .model import Model, Step, check_steps
@@ -33,8 +33,12 @@ def load_pair(
     from .pddl_io import load_model
 
     robot = load_model(robot_domain, robot_problem)
-    human = load_model(human_domain or robot_domain, human_problem or robot_problem)
-    return check_pair(robot, human)
+    hd, hp = human_domain or robot_domain, human_problem or robot_problem
+    human = load_model(hd, hp)
+    try:
+        return check_pair(robot, human)
+    except ModelError as err:
+        raise err.with_context(f"robot {robot_domain} + {robot_problem} vs human {hd} + {hp}") from None
 
 
 def make_oracle(

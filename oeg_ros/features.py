@@ -73,6 +73,8 @@ class Change:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Change:
+        if not isinstance(data, Mapping):
+            raise MessageError(f"a change must be a JSON object, not {type(data).__name__}: {data!r}")
         try:
             kind = Kind(data["kind"])
             change = data["change"]
@@ -88,8 +90,8 @@ class Change:
                 raise ValueError(f"{kind.value} change needs an atom")
             if kind is Kind.COST and not isinstance(value, int):
                 raise ValueError("cost change needs an integer value")
-        except (KeyError, ValueError, TypeError) as err:
-            raise MessageError(f"malformed change {dict(data)!r}: {err}") from None
+        except (KeyError, ValueError, TypeError, AttributeError) as err:
+            raise MessageError(f"malformed change {data!r}: {err}") from None
         feat = Feature(kind, str(action).lower() if action else None, atom, value if kind is Kind.COST else None)
         return cls(feat, change)
 
