@@ -83,9 +83,14 @@ class Judge:
         if here.plan and here.plan[0] == step and not self.naive:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
-        # h*(s_k) <= c(a_k) + h*(s_k+1): if the robot's own rest meets that
-        # bound it is optimal, and no planner call is needed.
-        after = self.oracle.h(model, states[k + 1], hints=[self.plan[k + 1 :]], lower=here.cost - ga.cost)
+        # h*(s_k) <= c(a_k) + h*(s_k+1): a plan from s_k+1 that meets this
+        # bound proves a_k explicable with no planner call. Two candidates:
+        # the robot's own rest, and the optimal plan just found with a_k
+        # taken out (the planner often returns the same actions in another
+        # equally good order).
+        hints = [self.plan[k + 1 :]]
+        hints += [here.plan[:i] + here.plan[i + 1 :] for i, s in enumerate(here.plan) if s == step]
+        after = self.oracle.h(model, states[k + 1], hints=hints, lower=here.cost - ga.cost)
         return after.solvable and after.cost is not None and ga.cost + after.cost == here.cost
 
     def _lower(self, model: Model, states: list[State], k: int) -> int:
