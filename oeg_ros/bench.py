@@ -107,13 +107,20 @@ def run_strategy(
 
 
 def robot_call(robot: Model, planner: str, timeout: float) -> tuple[tuple[Step, ...], int, float]:
-    """Return the robot's optimal plan, its cost, and the time of that single call."""
+    """Return the robot's plan (as the product computes it), its cost, and the yardstick time.
+
+    The yardstick is one plain optimal planning call for M^R with the
+    planner's default (fastest) configuration, timed on its own: the plan
+    itself comes from the deterministic configuration so that every
+    strategy and mode explains the same, reproducible plan.
+    """
     from .api import make_oracle, robot_plan
 
-    oracle = make_oracle(planner, timeout)
     start = time.monotonic()
-    plan, cost = robot_plan(oracle, robot, None)
-    return plan, cost, time.monotonic() - start
+    make_oracle(planner, timeout).h(robot, robot.init)
+    yardstick = time.monotonic() - start
+    plan, cost = robot_plan(make_oracle(planner, timeout), robot, None)
+    return plan, cost, yardstick
 
 
 def add_parser(sub: Any) -> None:
