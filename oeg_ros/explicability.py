@@ -7,6 +7,7 @@ mode, when the planner's own plan from there starts with it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from enum import Enum
 
@@ -76,7 +77,10 @@ class Judge:
         if self.mode is Mode.PLAN:
             ret = self.oracle.returned_plan(model, states[k])
             return bool(ret.solvable and ret.plan and ret.plan[0] == step)
-        here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=self._lower(model, states, k))
+        lower = self._lower(model, states, k)
+        if not self.naive and self._refuted(model, states, k, lower):
+            return False
+        here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=lower)
         if not here.solvable:
             return False
         assert here.plan is not None and here.cost is not None
@@ -92,6 +96,20 @@ class Judge:
         hints += [here.plan[:i] + here.plan[i + 1 :] for i, s in enumerate(here.plan) if s == step]
         after = self.oracle.h(model, states[k + 1], hints=hints, lower=here.cost - ga.cost)
         return after.solvable and after.cost is not None and ga.cost + after.cost == here.cost
+
+    def _refuted(self, model: Model, states: list[State], k: int, lower: int) -> bool:
+        """Tell whether known bounds already prove c(a_k) + h*(s_k+1) > h*(s_k).
+
+        A candidate change that does not touch why the human finds a_k
+        wasteful leaves the human's cheaper plan valid (an upper bound on
+        h*(s_k)) and the relaxed model's h*(s_k+1) a lower bound: such
+        candidates are rejected without a planner call.
+        """
+        low_next, _ = self.oracle.bounds(model, states[k + 1])
+        if low_next == math.inf:
+            return True
+        _, up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower)
+        return model.ground(self.plan[k]).cost + low_next > up_here
 
     def _lower(self, model: Model, states: list[State], k: int) -> int:
         """Return h*(s_k-1) - c(a_k-1) when a_k-1 is applicable and h*(s_k-1) is known, else 0."""

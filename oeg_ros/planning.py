@@ -16,6 +16,7 @@ this module never imports unified-planning.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -241,22 +242,50 @@ class Oracle:
             known = self._relax[rk] = k0 == k or relaxes(self._models[k0], model)
         return known
 
-    def _from_bounds(
+    def bounds(
+        self, model: Model, state: State, hints: Iterable[Sequence[Step]] = (), lower: int = 0
+    ) -> tuple[float, float]:
+        """Return (lower, upper) bounds on h*(model, state) from what is known, without a call.
+
+        ``inf`` as the lower bound means known unsolvable; as the upper bound,
+        no valid plan is known. Callers use it to refute explicability
+        cheaply (see :class:`oeg_ros.explicability.Judge`).
+        """
+        if not (self.use_cache and self.use_bounds):
+            return 0.0, math.inf
+        with self._lock:
+            hit = self._exact.get((self._id(model), state))
+            if hit is not None:
+                exact = math.inf if hit.cost is None else float(hit.cost)
+                return exact, exact
+            low, best = self._bounds(model, self._id(model), state, hints, lower)
+        return low, math.inf if best is None else float(best[0])
+
+    def _bounds(
         self, model: Model, mkey: int, state: State, hints: Iterable[Sequence[Step]], lower: int
-    ) -> PlanResult | None:
+    ) -> tuple[float, tuple[int, tuple[Step, ...]] | None]:
+        low: float = lower
         for k0, entries in self._entries.items():
             if not self._relaxes(k0, mkey, model):
                 continue
             for s0, c0 in entries:
                 if s0 >= state:
                     if c0 is None:
-                        return PlanResult(Status.UNSOLVABLE, derived=True)
-                    lower = max(lower, c0)
+                        return math.inf, None
+                    low = max(low, c0)
         best: tuple[int, tuple[Step, ...]] | None = None
         for plan in (*map(tuple, hints), *self._plans_at.get(state, ())):
             v = validate(model, plan, state)
             if v.valid and (best is None or v.cost < best[0]):
                 best = (v.cost, plan)
-        if best is not None and best[0] <= lower:
+        return low, best
+
+    def _from_bounds(
+        self, model: Model, mkey: int, state: State, hints: Iterable[Sequence[Step]], lower: int
+    ) -> PlanResult | None:
+        low, best = self._bounds(model, mkey, state, hints, lower)
+        if low == math.inf:
+            return PlanResult(Status.UNSOLVABLE, derived=True)
+        if best is not None and best[0] <= low:
             return PlanResult(Status.SOLVED, best[0], best[1], derived=True)
         return None
