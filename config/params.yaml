@@ -11,7 +11,7 @@ rover_executor:
     planner_timeout_s: 60.0
     step_duration_s: 1.0        # simulated seconds per step (tests use 0)
     wait_for_explainer: true    # wait for clearance on /explainer/status before each step
-    clearance_timeout_s: 60.0   # then execute anyway, log it and count it on /diagnostics
+    clearance_timeout_s: 120.0  # then execute anyway, log it and count it on /diagnostics
     announce_period_s: 1.0      # re-announce a PENDING step this often while waiting
     fail_at_step: -1            # inject one failure at this step of the first plan (-1: off)
     min_subscribers: 0          # start once /plan_step has this many subscribers ...

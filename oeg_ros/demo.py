@@ -18,7 +18,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .cli import Exit, demo_dir
@@ -42,10 +42,26 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--planner-timeout", type=float, default=120.0, help="seconds per planner call")
     p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
     p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
+    p.add_argument("--clearance-timeout", type=float, default=900.0,
+                   help="longest wait of the executor for the explainer, per step")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
     p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
     p.set_defaults(func=run)
+
+
+def death_signal() -> Callable[[], None] | None:
+    """Return a pre-exec hook that makes Linux SIGTERM a node when the demo dies (None elsewhere).
+
+    libc is loaded here, in the parent; the child only makes the system call.
+    """
+    try:
+        import ctypes
+
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None  # not Linux: stop() still ends the nodes on every normal exit
+    return lambda: prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 def node_command(name: str) -> list[str]:
@@ -91,7 +107,7 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
         "rover_executor": node_command("rover_executor") + ros_args(
             {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "min_subscribers": 2}),
+             "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": 2}),
     }
 
 
@@ -109,12 +125,13 @@ class Demo:
 
     def start(self) -> None:
         # The executor waits until both others subscribe to /plan_step, so it starts last.
+        hook = death_signal()  # the demo has no other thread yet, so a pre-exec hook is safe
         for name, cmd in commands(self.args).items():
             self.logs[name] = Path(self.tmp.name) / f"{name}.log"
             err = None if self.args.verbose else self.logs[name].open("w")
             out = subprocess.PIPE if name == "mock_human" else err
             self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=err, text=True,
-                                                start_new_session=True)
+                                                preexec_fn=hook)
         threading.Thread(target=self._relay, daemon=True).start()
 
     def _relay(self) -> None:
@@ -142,12 +159,12 @@ class Demo:
     def stop(self) -> None:
         for proc in self.procs.values():
             if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGINT)
+                proc.send_signal(signal.SIGINT)
         for proc in self.procs.values():
             try:
                 proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
+                proc.kill()
                 proc.wait()
 
     def tail(self, name: str, lines: int = 5) -> str:

@@ -71,13 +71,14 @@ class Clearance:
     index: int
     explanation: Explanation | None
     message: str = ""
+    earlier: tuple[Change, ...] = ()  # explained for this step before a restart: not said again
 
     def status_payload(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             "plan_id": self.plan_id,
             "index": self.index,
             "status": "CLEARED",
-            "changes": changes_json(self.explanation.changes) if self.explanation else [],
+            "changes": changes_json(self.explanation.changes if self.explanation else self.earlier),
         }
         if self.explanation is not None:
             out["minimal"] = self.explanation.minimal
@@ -111,6 +112,7 @@ class Session:
         self.steps: tuple[Step, ...] = ()
         self.retired: set[str] = set()
         self.given: dict[int, Explanation] = {}
+        self.earlier: dict[int, tuple[Change, ...]] = {}  # steps explained by an earlier explainer
         self.cleared: set[int] = set()
         self.schedule: dict[int, tuple[Change, ...]] | None = {}
         self.failure: str | None = None  # why there is no schedule (planner timeout or error)
@@ -134,7 +136,7 @@ class Session:
         if self.plan_id is not None:
             self.retired.add(self.plan_id)
         self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
-        self.given, self.cleared, self.broken = {}, set(), None
+        self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
         full = self.prefix + self.steps
         try:
             v = validate(self.robot, full)
@@ -169,7 +171,7 @@ class Session:
                     minimal=self.strategy == "oeg-minimal", given=frozenset(self.known), start=offset + start
                 )
                 sched = {p.step - offset: p.changes for p in parts}
-            elif start > 0 or self.given:
+            elif start > 0 or self.given or self.earlier:
                 sched = {}  # mce/mme: given once, up front, before step 0 of the plan
             else:
                 rec = Reconciler(
@@ -201,14 +203,19 @@ class Session:
     def sync(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]]) -> bool:
         """Adopt what the executor says was explained before step ``index``; recompute if that is news.
 
-        The executor keeps a receipt of every clearance, so an explainer that
-        was restarted mid-plan learns E_{k-1} and the steps already cleared
-        from the next announcement and neither repeats nor skips one.
+        The executor keeps a receipt of every explanation it heard or was
+        cleared with, so an explainer restarted mid-plan learns E_{k-1} and
+        the steps already cleared from the next announcement, and neither
+        repeats nor skips one (even if it died between explaining a step and
+        clearing it).
         """
         self.check_plan(plan_id)
         news = False
         for rec in record:
-            for c in self._in_delta(changes_from_json(rec["changes"]), "executor record"):
+            changes = self._in_delta(changes_from_json(rec["changes"]), "executor record")
+            if rec["plan_id"] == plan_id and rec["index"] not in self.given and changes:
+                self.earlier.setdefault(rec["index"], tuple(changes))
+            for c in changes:
                 if c not in self.known:
                     self.known.add(c)
                     news = True
@@ -241,7 +248,7 @@ class Session:
             changes, minimal = tuple(c for c in self.schedule.get(index, ()) if c not in self.known), True
         self.cleared.add(index)
         if not changes:
-            return Clearance(plan_id, index, None, message)
+            return Clearance(plan_id, index, None, message, self.earlier.get(index, ()))
         sentence = self.narrator.sentence(changes, step)
         expl = Explanation(plan_id, index, step, tuple(changes), sentence, self.strategy, minimal)
         self.known.update(changes)

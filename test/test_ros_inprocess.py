@@ -55,7 +55,8 @@ def run(oracle: Any) -> Iterator[Any]:
                                parameter_overrides=params(strategy=strategy, **models)))
         nodes.append(MockHuman(other_oracle or oracle, context=rec.ctx, parameter_overrides=params(**models)))
         nodes.append(RoverExecutor(other_oracle or oracle, context=rec.ctx,
-                                   parameter_overrides=params(step_duration_s=0.0, min_subscribers=3, **robot)))
+                                   parameter_overrides=params(step_duration_s=0.0, min_subscribers=3,
+                                                              clearance_timeout_s=RUN_TIMEOUT_S, **robot)))
         for n in nodes:
             rec.executor.add_node(n)
         nodes[-1].start()

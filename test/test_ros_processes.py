@@ -92,7 +92,8 @@ def start_all(nodes: Nodes, files: dict[str, str], **executor: Any) -> None:
     nodes.start("explainer", **human)
     nodes.start("mock_human", **human)
     # Explainer, mock human and the recorder: the executor starts when all three listen.
-    params = {**models, "plan_file": files["plan_file"], "step_duration_s": 0.0, "min_subscribers": 3, **executor}
+    params = {**models, "plan_file": files["plan_file"], "step_duration_s": 0.0, "min_subscribers": 3,
+              "clearance_timeout_s": RUN_TIMEOUT_S, **executor}
     nodes.start("rover_executor", **params)
 
 
@@ -104,8 +105,14 @@ def test_demo_tells_the_story_end_to_end(tmp_path: Path) -> None:
     env = ros_env(tmp_path / "ros_log", domain_id())
     oeg = Path(sys.executable).parent / "oeg"
     cmd = [str(oeg) if oeg.is_file() else sys.executable, *([] if oeg.is_file() else ["-m", "oeg_ros"])]
-    res = subprocess.run([*cmd, "demo", "--step-duration", "0", "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
-                         capture_output=True, text=True, timeout=600)
+    demo = subprocess.Popen([*cmd, "demo", "--step-duration", "0", "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        stdout, stderr = demo.communicate(timeout=600)
+    finally:
+        if demo.poll() is None:
+            os.killpg(demo.pid, signal.SIGKILL)  # the demo and its nodes share its process group
+    res = subprocess.CompletedProcess(demo.args, demo.returncode, stdout, stderr)
     out = res.stdout.splitlines()
     assert res.returncode == 0, res.stdout + res.stderr
     m = re.fullmatch(r"summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)", out[-1])
@@ -236,7 +243,7 @@ def test_human_model_update_spares_an_explanation_the_human_no_longer_needs(worl
     rec.publish("/human_model/update", json.dumps({"plan_id": "briefing-0", "changes": [BASE_CHANGE],
                                                    "source": "a briefing before the mission"}))
     nodes.start("rover_executor", robot_domain=files["robot_domain"], robot_problem=files["robot_problem"],
-                plan_file=files["plan_file"], step_duration_s=0.0, min_subscribers=3)
+                plan_file=files["plan_file"], step_duration_s=0.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S)
     rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the summary")
     assert [i for _, i in explained(rec)] == [0]  # driving back needs no explanation now
     summary = rec.summaries()[-1]

@@ -74,6 +74,19 @@ def test_restarted_session_resumes_from_the_executor_record_without_repeating(pa
         assert sorted(run_plan(again, "run-1", pending)) == [3]
 
 
+def test_explainer_killed_between_explaining_and_clearing_does_not_explain_again(pair: tuple[Any, Any]) -> None:
+    first = session(pair)
+    first.start_plan("run-1", (), PLAN)
+    said = {0: first.clear("run-1", 0).explanation}  # published, then killed before the clearance left
+    again = session(pair)
+    again.start_plan("run-1", (), PLAN)
+    assert again.sync("run-1", 0, record("run-1", said))  # the executor heard it on /explanation
+    clearance = again.clear("run-1", 0)
+    assert clearance.explanation is None
+    assert clearance.status_payload()["changes"] == changes_json(said[0].changes)  # the receipt still says so
+    assert sorted(run_plan(again, "run-1", 1)) == [3]
+
+
 def test_sync_with_what_the_session_did_itself_changes_nothing(pair: tuple[Any, Any]) -> None:
     s = session(pair)
     s.start_plan("run-1", (), PLAN)

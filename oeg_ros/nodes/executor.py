@@ -36,7 +36,7 @@ class RoverExecutor(JsonNode):
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
         self.step_duration = self.param("step_duration_s", 1.0, "simulated duration of one step")
         self.wait_for_explainer = self.param("wait_for_explainer", True, "wait for clearance before each step")
-        self.clearance_timeout = self.param("clearance_timeout_s", 60.0, "longest wait for a clearance")
+        self.clearance_timeout = self.param("clearance_timeout_s", 120.0, "longest wait for a clearance")
         self.announce_period = self.param("announce_period_s", 1.0, "re-announce a PENDING step this often")
         self.fail_at_step = self.param("fail_at_step", -1, "inject a failure at this step of the first plan (-1 off)")
         self.min_subscribers = self.param("min_subscribers", 0, "start once /plan_step has this many subscribers")
@@ -52,8 +52,11 @@ class RoverExecutor(JsonNode):
         self.pub_plan = self.json_publisher("/plan")
         self.pub_step = self.json_publisher("/plan_step")
         self.json_subscription("/explainer/status", self.on_status)
+        # What was said is recorded as soon as it is heard: an explainer that dies between
+        # explaining a step and clearing it must not repeat the explanation once restarted.
+        self.json_subscription("/explanation", self.on_explanation)
         self.run_id = messages.new_run_id()
-        self.record: list[dict[str, Any]] = []  # receipts of every clearance that carried changes
+        self.record: list[dict[str, Any]] = []  # receipts: every explanation heard or cleared with, this run
         self.done = threading.Event()
         self.exit_code = 0
         self._cond = threading.Condition()
@@ -90,6 +93,15 @@ class RoverExecutor(JsonNode):
             raise messages.StaleMessage(f"clearance for plan {key[0]}, which is not the current plan")
         raise messages.StaleMessage(f"clearance for step {key[1]}, which is not the step waiting")
 
+    def on_explanation(self, payload: dict[str, Any]) -> None:
+        if payload["plan_id"].startswith(self.run_id + "-"):
+            self._receipt(payload["plan_id"], payload["step"]["index"], payload["changes"])
+
+    def _receipt(self, plan_id: str, index: int, changes: list[dict[str, Any]]) -> None:
+        with self._cond:
+            if changes and not any(r["plan_id"] == plan_id and r["index"] == index for r in self.record):
+                self.record.append({"plan_id": plan_id, "index": index, "changes": changes})
+
     def _await_clearance(self, plan_id: str, index: int, step: Step | None) -> dict[str, Any] | None:
         """Announce the step PENDING until cleared or the timeout passes; return the clearance."""
         with self._cond:
@@ -97,7 +109,9 @@ class RoverExecutor(JsonNode):
         deadline = time.monotonic() + self.clearance_timeout
         attempt = 0
         while True:
-            self._publish_step(plan_id, index, step, "PENDING", attempt=attempt, record=list(self.record))
+            with self._cond:
+                record = list(self.record)
+            self._publish_step(plan_id, index, step, "PENDING", attempt=attempt, record=record)
             if not self.wait_for_explainer:
                 return None
             with self._cond:
@@ -113,8 +127,8 @@ class RoverExecutor(JsonNode):
                 f"no clearance for step {index} of plan {plan_id} within {self.clearance_timeout:g} s; executing it"
             )
             self.diag.count("timeouts")
-        elif got is not None and got["changes"]:
-            self.record.append({"plan_id": plan_id, "index": index, "changes": got["changes"]})
+        elif got is not None:
+            self._receipt(plan_id, index, got["changes"])
         return got
 
     # -- the mission ------------------------------------------------------------------
