@@ -175,6 +175,9 @@ class Demo:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
+        print("oeg demo: error: --domain-id must be within 0..101 (the safe range on Linux)", file=sys.stderr)
+        return Exit.USAGE
     demo = Demo(args)
     env = demo.env
     human = args.human_domain or args.robot_domain
