@@ -146,8 +146,12 @@ def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> 
 
 def test_explainer_killed_and_restarted_mid_plan_loses_and_repeats_nothing(world: Any) -> None:
     nodes, rec, files = world
-    start_all(nodes, files, step_duration_s=1.5)
-    rec.spin_until(lambda: bool(rec.of("/explanation")), RUN_TIMEOUT_S, "the first explanation")
+    start_all(nodes, files, step_duration_s=2.5)  # e2 comes ~7 s after step 0 starts: time to kill
+    # Kill it once the human has judged step 0, so everyone holds e1. (A writer killed while
+    # its last sample is in flight may reach some readers only; the session tests cover the
+    # explainer dying between explaining a step and clearing it.)
+    rec.spin_until(lambda: bool(rec.of("/human/feedback", kind="verdict")), RUN_TIMEOUT_S, "step 0 judged")
+    assert len(rec.of("/explanation")) == 1
     nodes.procs["explainer"].send_signal(signal.SIGKILL)
     nodes.procs["explainer"].wait(timeout=30)
     assert not rec.of("/plan_step", status="EXECUTING", step={"index": 3, "action": "move",
