@@ -87,6 +87,8 @@ class Judge:
         if here.plan and here.plan[0] == step and not self.naive:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
+        if not self.naive and ga.cost + self.oracle.bounds(model, states[k + 1])[0] > here.cost:
+            return False  # h*(s_k) is known now, and h*(s_k+1) is already too high
         # h*(s_k) <= c(a_k) + h*(s_k+1): a plan from s_k+1 that meets this
         # bound proves a_k explicable with no planner call. Two candidates:
         # the robot's own rest, and the optimal plan just found with a_k

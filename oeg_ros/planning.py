@@ -141,9 +141,7 @@ class Oracle:
                     derived = self._from_bounds(model, key[0], state, hints, lower)
                     if derived is not None:
                         self.stats.bound_hits += 1
-                        self._exact[key] = derived
-                        self._models.setdefault(key[0], model)
-                        self._entries.setdefault(key[0], []).append((state, derived.cost))
+                        self._record(model, key[0], state, derived)
                         return derived
         return self._call(model, state, key, store_returned=False)
 
@@ -225,12 +223,15 @@ class Oracle:
         assert res.plan is not None and res.cost is not None
         self._plans_at.setdefault(state, set()).add(res.plan)
         # Every suffix of an optimal plan is optimal from the state it starts in.
+        # A derived answer's suffixes go to the exact cache only: the entries
+        # scanned for lower bounds would grow with every lattice model.
         s, cost = state, res.cost
         for i in range(len(res.plan) + 1):
             k = (mkey, s)
             if k not in self._exact or self._exact[k].derived:
-                self._exact[k] = PlanResult(Status.SOLVED, cost, res.plan[i:], derived=i > 0)
-            entries.append((s, cost))
+                self._exact[k] = PlanResult(Status.SOLVED, cost, res.plan[i:], derived=res.derived or i > 0)
+            if not res.derived or i == 0:
+                entries.append((s, cost))
             if i < len(res.plan):
                 ga = model.ground(res.plan[i])
                 s, cost = ga.apply(s), cost - ga.cost
