@@ -27,20 +27,10 @@ class Exit(IntEnum):
 
 
 def demo_dir() -> Path:
-    """Return the shipped demo scenario: share/oeg_ros/config when installed, else the source tree."""
-    here = Path(__file__).resolve().parent
-    candidates = [here.parent / "config"]
-    try:
-        from ament_index_python.packages import get_package_share_directory
+    """Return the shipped demo scenario: the source tree, else share/oeg_ros/config when installed."""
+    from .resources import find_share, share_candidates
 
-        candidates.append(Path(get_package_share_directory("oeg_ros")) / "config")
-    except Exception:  # noqa: BLE001 - not an ament install
-        pass
-    candidates.append(Path(sys.prefix) / "share" / "oeg_ros" / "config")
-    for c in candidates:
-        if (c / "demo_robot_domain.pddl").is_file():
-            return c
-    return candidates[0]
+    return find_share("config", "demo_robot_domain.pddl") or share_candidates("config")[0]
 
 
 def add_model_args(p: argparse.ArgumentParser) -> None:

@@ -10,7 +10,6 @@ from their callbacks, and the tests call it directly.
 from __future__ import annotations
 
 import json
-import sys
 import uuid
 from collections.abc import Iterable, Mapping, Sequence
 from functools import cache
@@ -20,6 +19,7 @@ from typing import Any
 from .errors import MessageError
 from .features import Change
 from .model import Step
+from .resources import find_share, share_candidates
 
 MAX_BYTES = 256 * 1024
 """Largest payload accepted or sent, in UTF-8 bytes: bounds the work a bad publisher can cause."""
@@ -53,19 +53,11 @@ class DuplicateMessage(MessageError):
 
 def schema_dir() -> Path:
     """Return msg_schemas/: the source tree when editable, else share/oeg_ros/msg_schemas."""
-    here = Path(__file__).resolve().parent
-    candidates = [here.parent / "msg_schemas"]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        candidates.append(Path(get_package_share_directory("oeg_ros")) / "msg_schemas")
-    except Exception:  # noqa: BLE001 - not an ament install
-        pass
-    candidates.append(Path(sys.prefix) / "share" / "oeg_ros" / "msg_schemas")
-    for c in candidates:
-        if (c / "plan.json").is_file():
-            return c
-    raise MessageError(f"message schemas not found in any of {', '.join(map(str, candidates))}")
+    found = find_share("msg_schemas", "plan.json")
+    if found is None:
+        where = ", ".join(map(str, share_candidates("msg_schemas")))
+        raise MessageError(f"message schemas not found in any of {where}")
+    return found
 
 
 @cache

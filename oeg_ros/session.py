@@ -115,6 +115,9 @@ class Session:
         self.earlier: dict[int, tuple[Change, ...]] = {}  # steps explained by an earlier explainer
         self.cleared: set[int] = set()
         self.schedule: dict[int, tuple[Change, ...]] | None = {}
+        # Scheduled steps whose explanation is the complete fallback (no subset
+        # qualified, possible in explicability mode "plan"): sent as not minimal.
+        self.not_minimal: set[int] = set()
         self.failure: str | None = None  # why there is no schedule (planner timeout or error)
         self.broken: str | None = None  # why the current plan cannot be explained at all
         self.timeouts = 0
@@ -171,21 +174,23 @@ class Session:
                     minimal=self.strategy == "oeg-minimal", given=frozenset(self.known), start=offset + start
                 )
                 sched = {p.step - offset: p.changes for p in parts}
+                not_minimal = {p.step - offset for p in parts if not p.minimal}
             elif start > 0 or self.given or self.earlier:
-                sched = {}  # mce/mme: given once, up front, before step 0 of the plan
+                sched, not_minimal = {}, set()  # mce/mme: given once, up front, before step 0
             else:
                 rec = Reconciler(
                     self.robot, apply_changes(self.human, self.known), self._rec.plan, self.oracle, self.mode
                 )
-                e = rec.mce() if self.strategy == "mce" else rec.mme()
-                sched = {0: sort_changes(e, self.steps[0].action if self.steps else None)} if e else {}
+                first = rec.run(self.strategy, 0).parts
+                sched = {0: first[0].changes} if first else {}
+                not_minimal = {0} if first and not first[0].minimal else set()
         except PlannerError as err:
             self.schedule, self.failure = None, str(err)
             self.timeouts += int(err.timeout)
             self.planner_errors += int(not err.timeout)
             self._log("warn", f"planner failed while explaining plan {self.plan_id} from step {start}: {err}")
             return
-        self.schedule, self.failure = sched, None
+        self.schedule, self.failure, self.not_minimal = sched, None, not_minimal
         steps = ", ".join(str(i) for i in sorted(sched)) or "none"
         self._log("info", f"plan {self.plan_id}: explanations before steps {steps} (from step {start})")
 
@@ -245,7 +250,8 @@ class Session:
             changes, minimal = self._fallback(step), False
             message = f"planner failed ({self.failure}); fallback explanation, not minimal"
         else:
-            changes, minimal = tuple(c for c in self.schedule.get(index, ()) if c not in self.known), True
+            changes = tuple(c for c in self.schedule.get(index, ()) if c not in self.known)
+            minimal = index not in self.not_minimal
         self.cleared.add(index)
         if not changes:
             return Clearance(plan_id, index, None, message, self.earlier.get(index, ()))
