@@ -225,11 +225,22 @@ def _machine(args: argparse.Namespace, command: str) -> dict[str, object]:
         "os": platform.platform(terse=True),
         "python": platform.python_version(),
         "planner": UPBackend(args.planner).version(),
+        "plan_planner": _plan_planner(args.planner),
         "timeout": args.timeout,
         "jobs": args.jobs,
         "date": time.strftime("%Y-%m-%d"),
         "elapsed_s": 0.0,
     }
+
+
+def _plan_planner(planner: str) -> str:
+    """Name the configuration that answers 'which plan does the planner return' (mode plan)."""
+    from .pddl_io import UPBackend
+
+    try:
+        return UPBackend(planner, 1, deterministic=True).version()  # type: ignore[call-arg]
+    except TypeError:  # a core without a separate deterministic configuration
+        return UPBackend(planner).version()
 
 
 # -- running ------------------------------------------------------------------
@@ -303,7 +314,7 @@ def _transcript(sec: Section, tag: str, robot, human, plan, strategy: str, mode:
     data = run.to_json(Narrator(robot, api.load_phrases(sec.phrases)))
     head = f"## {tag}, {strategy} ({mode.value})"
     if mode is Mode.PLAN:
-        head += f", planner {oracle.backend.version()}"  # type: ignore[attr-defined]
+        head += f", planner {_plan_planner(args.planner)}"
     return f"{head}\n\n```\n{api.transcript(data)}\n```\n"
 
 
@@ -372,8 +383,9 @@ def markdown(sections: Sequence[Section], meta: dict[str, object]) -> str:
         "Every strategy and mode of a problem explains the same robot plan (one optimal plan of M^R, computed once). "
         "*parts*: sub-explanations; *total*: features in all of them; *largest* / *mean*: sub-explanation size; "
         "*calls*: real planner calls; *wall*: seconds. Mode `tie-robust` is SEMANTICS.md's default; mode `plan` "
-        f"compares with the one plan the planner returns ({meta['planner']}; another planner may break ties "
-        "differently). Figure: [results.png](results.png); figures as CSV: [results.csv](results.csv); "
+        f"compares with the one plan the planner returns ({meta.get('plan_planner', meta['planner'])}; "
+        "another planner may break ties differently). Figure: [results.png](results.png); "
+        "figures as CSV: [results.csv](results.csv); "
         "a full transcript: [transcripts.md](transcripts.md).",
         "",
     ]
@@ -489,7 +501,8 @@ def discussion(sec: Section, meta: dict[str, object]) -> list[str]:
             "no optimal continuation at all, so equally good orders never cost a feature: on this pair every "
             "difference but one makes M^H more permissive, and only \"take_image needs (calibrated ?i ?r)\" gives "
             "the human a cheaper plan, hence totals near 1. Mode `plan` measures what the paper measured, and its "
-            f"figures depend on the planner's tie-breaking ({meta['planner']}); the authors used another planner, so "
+            f"figures depend on the planner's tie-breaking ({meta.get('plan_planner', meta['planner'])}); the authors "
+            "used another planner, so "
             "equal totals are not to be expected everywhere.")
     if sec.vacuous:
         out.append(
