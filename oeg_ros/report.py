@@ -79,6 +79,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--modes", default=",".join(MODES), help="explicability modes: tie-robust,plan")
     p.add_argument("--planner", choices=["symk", "fd"], default="symk")
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy (and mode)")
+    p.add_argument("--robot-timeout", type=float, default=1800.0,
+                   help="seconds for the robot's own planning call (kept apart: without a robot plan nothing runs)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="planner calls in parallel")
     p.add_argument("--out", default="docs/results", help="output folder")
     p.add_argument("--demo", action=argparse.BooleanOptionalAction, default=None,
@@ -257,7 +259,7 @@ def _prepare(sec: Section, name: str, pfile: Path, strategies: Sequence[str], mo
     say(f"{name}: robot plan ...")
     try:
         robot, human = load_pair(sec.robot_domain, pfile, sec.human_domain, pfile)
-        plan, cost, robot_s = robot_call(robot, args.planner, args.timeout)
+        plan, cost, robot_s = robot_call(robot, args.planner, args.robot_timeout)
     except OegError as err:
         status = "timeout" if getattr(err, "timeout", False) else f"error: {err}"
         say(f"{name}: {status}")
