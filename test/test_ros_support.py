@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import heapq
 import itertools
 import json
 import os
@@ -11,8 +10,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from conftest import reference_backend
+
 from oeg_ros import messages
-from oeg_ros.model import Model, State, Step
+from oeg_ros.model import Model, State
 from oeg_ros.planning import PlanResult, Status
 
 # A rover that must calibrate before imaging and send from its base. The
@@ -65,42 +66,8 @@ def write_tiny(dir_: Path) -> dict[str, str]:
 # -- a planner for unit tests: uniform-cost search, no subprocess ------------------------
 
 
-def _ground_steps(model: Model) -> list[Step]:
-    parents = dict(model.types)
-
-    def isa(t: str | None, target: str) -> bool:
-        while t is not None:
-            if t == target:
-                return True
-            t = parents.get(t)
-        return target == "object"
-
-    out = []
-    for a in model.actions:
-        domains = [[o for o, t in model.objects if isa(t, pt)] for _, pt in a.params]
-        out += [Step(a.name, tuple(args)) for args in itertools.product(*domains)]
-    return out
-
-
-def ucs_backend(model: Model, state: State, timeout: float = 0.0) -> PlanResult:
-    """Return an optimal plan by uniform-cost search (tiny models only)."""
-    ground = [(s, model.ground(s)) for s in _ground_steps(model)]
-    tie = itertools.count()
-    frontier: list[tuple[int, int, State, tuple[Step, ...]]] = [(0, next(tie), state, ())]
-    best = {state: 0}
-    while frontier:
-        cost, _, s, plan = heapq.heappop(frontier)
-        if cost > best.get(s, cost):
-            continue
-        if model.goal <= s:
-            return PlanResult(Status.SOLVED, cost, plan)
-        for step, ga in ground:
-            if ga.applicable(s):
-                ns, nc = ga.apply(s), cost + ga.cost
-                if nc < best.get(ns, nc + 1):
-                    best[ns] = nc
-                    heapq.heappush(frontier, (nc, next(tie), ns, (*plan, step)))
-    return PlanResult(Status.UNSOLVABLE)
+# The suite's reference planner (uniform-cost search, tiny models only).
+ucs_backend = reference_backend
 
 
 def timeout_backend(model: Model, state: State, timeout: float = 0.0) -> PlanResult:
