@@ -66,6 +66,7 @@ class Row:
     cache_hits: int = 0
     wall_s: float = 0.0
     steps: tuple[int, ...] = ()
+    minimal: bool = True  # False: some part is the complete fallback (mode plan only)
 
 
 def run_strategy(
@@ -103,6 +104,7 @@ def run_strategy(
         round(sum(sizes) / len(sizes), 2) if sizes else 0.0, oracle.stats.planner_calls,
         oracle.stats.cache_hits + oracle.stats.bound_hits, round(time.monotonic() - start, 2),
         tuple(p.step for p in res.parts),
+        all(p.minimal for p in res.parts),
     )
 
 
