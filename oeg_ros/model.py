@@ -236,3 +236,52 @@ def read_plan(path: str) -> tuple[Step, ...]:
     except OSError as err:
         raise PlanError(f"cannot read plan file: {err.strerror}", context=path) from None
     return parse_plan(text, path)
+
+
+def repair(model: Model, plan: Sequence[Step], start: State, limit: int = 2000) -> tuple[Step, ...] | None:
+    """Return ``plan`` made valid in ``model`` by regrounding steps without changing any state, or None.
+
+    A step that fails in ``model`` may be replaced by another grounding of
+    the same action whose ground effects are the same and which is
+    applicable: the states (and the cost) stay exactly those of ``plan``.
+    This turns a plan found for a more permissive model (e.g. a drop with
+    an arbitrary rover, when the human thinks drop needs no rover) into an
+    upper bound for a stricter one, with no planner call.
+    """
+    import itertools
+
+    state = start
+    out: list[Step] = []
+    objects_of: dict[str, list[str]] = {}
+    for step in plan:
+        ga = model.ground(step)
+        if not ga.applicable(state):
+            schema = model.action(step.action)
+            fixed = {x for at in schema.add | schema.delete for x in at[1:] if x.startswith("?")}
+            free = [j for j, (p, _) in enumerate(schema.params) if p not in fixed]
+            if not free:
+                return None
+            domains = []
+            for j in free:
+                typ = schema.params[j][1]
+                if typ not in objects_of:
+                    objects_of[typ] = [o for o, t in model.objects if _is_subtype(model, t, typ)]
+                domains.append(objects_of[typ])
+            found = None
+            for n, combo in enumerate(itertools.product(*domains)):
+                if n >= limit:
+                    return None
+                args = list(step.args)
+                for j, obj in zip(free, combo):
+                    args[j] = obj
+                cand = Step(step.action, tuple(args))
+                cga = model.ground(cand)
+                if cga.applicable(state) and cga.add == ga.add and cga.delete == ga.delete:
+                    found = (cand, cga)
+                    break
+            if found is None:
+                return None
+            step, ga = found
+        out.append(step)
+        state = ga.apply(state)
+    return tuple(out) if model.goal <= state else None

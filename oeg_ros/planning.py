@@ -26,7 +26,7 @@ from enum import Enum
 from typing import TypeVar
 
 from .errors import PlannerError
-from .model import ActionSchema, Model, State, Step, validate
+from .model import ActionSchema, Model, State, Step, repair, validate
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -277,6 +277,12 @@ class Oracle:
         best: tuple[int, tuple[Step, ...]] | None = None
         for plan in (*map(tuple, hints), *self._plans_at.get(state, ())):
             v = validate(model, plan, state)
+            if not v.valid and v.failed_step is not None:
+                # A plan of a more permissive model often fails only for an
+                # argument the effects do not depend on: reground it.
+                fixed = repair(model, plan, state)
+                if fixed is not None:
+                    plan, v = fixed, validate(model, fixed, state)
             if v.valid and (best is None or v.cost < best[0]):
                 best = (v.cost, plan)
         return low, best

@@ -190,3 +190,22 @@ def test_bounds_and_shortcuts_never_change_an_answer(scenario: Any, name: str) -
 def test_unknown_planner_is_bad_input() -> None:
     with pytest.raises(ModelError, match="unknown planner"):
         UPBackend("lama")
+
+
+def test_repair_regrounds_a_step_whose_effects_do_not_depend_on_the_failing_argument() -> None:
+    from oeg_ros.model import ActionSchema, Step, repair
+
+    # drop(?r, ?s) empties store ?s; only the robot model requires ?s to be ?r's store.
+    drop = ActionSchema("drop", (("?r", "rover"), ("?s", "store")), pre=frozenset({("store_of", "?s", "?r")}),
+                        add=frozenset({("empty", "?s")}))
+    preds = (("store_of", ("store", "rover")), ("empty", ("store",)))
+    model = Model("d", "p", (("rover", None), ("store", None)), preds,
+                  (("r0", "rover"), ("r1", "rover"), ("s0", "store")), (drop,),
+                  frozenset({("store_of", "s0", "r0")}), frozenset({("empty", "s0")}))
+    loose = (Step("drop", ("r1", "s0")),)  # what a human model without the precondition may return
+    fixed = repair(model, loose, model.init)
+    assert fixed == (Step("drop", ("r0", "s0")),)
+    # No regrounding can help when the failing argument is one the effects use.
+    strict = Model(model.domain, model.problem, model.types, model.predicates, model.objects, (drop,),
+                   frozenset(), model.goal)
+    assert repair(strict, loose, strict.init) is None
