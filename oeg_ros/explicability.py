@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from enum import Enum
 
 from .errors import PlanError
-from .model import Model, State, Step, forced_states, validate
+from .model import GroundAction, Model, State, Step, forced_states, validate
 from .planning import Oracle
 
 
@@ -95,7 +95,8 @@ class Judge:
         # taken out (the planner often returns the same actions in another
         # equally good order).
         hints = [self.plan[k + 1 :]]
-        hints += [here.plan[:i] + here.plan[i + 1 :] for i, s in enumerate(here.plan) if s == step]
+        same = [i for i, s in enumerate(here.plan) if self._same_effect(model, s, ga)]
+        hints += [here.plan[:i] + here.plan[i + 1 :] for i in same]
         after = self.oracle.h(model, states[k + 1], hints=hints, lower=here.cost - ga.cost)
         return after.solvable and after.cost is not None and ga.cost + after.cost == here.cost
 
@@ -112,6 +113,12 @@ class Judge:
             return True
         _, up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower)
         return model.ground(self.plan[k]).cost + low_next > up_here
+
+    @staticmethod
+    def _same_effect(model: Model, step: Step, ga: GroundAction) -> bool:
+        """Tell whether ``step`` does what ``ga`` does (same ground effects and cost), whatever its other arguments."""
+        other = model.ground(step)
+        return other.add == ga.add and other.delete == ga.delete and other.cost == ga.cost
 
     def _lower(self, model: Model, states: list[State], k: int) -> int:
         """Return h*(s_k-1) - c(a_k-1) when a_k-1 is applicable and h*(s_k-1) is known, else 0."""
