@@ -9,66 +9,34 @@ with one robot plan per problem shared by every run, and writes
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import platform
 import shlex
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from .bench import Row, expand_problems, problem_file, robot_call, run_strategy, shared_rovers
 from .errors import OegError
 from .explicability import Mode
-
-STRATEGIES = ("mce", "mme", "oeg", "oeg-minimal")
-MODES = ("tie-robust", "plan")
-AUTHORS_PAIR = ("oeg-robot-domain.pddl", "human-domain-H.pddl")
-# Zhang, Sreedharan, Kambhampati et al., "Online Explanation Generation for
-# Human-Robot Teaming": total explanation size on IPC rovers p01..p10.
-PAPER = {
-    "mce": (3, 2, 5, 5, 6, 5, 6, 5, 4, 4),
-    "oeg": (4, 3, 6, 7, 8, 8, 7, 6, 6, 7),
-}
-PAPER_PROBLEMS = tuple(f"p{i:02d}" for i in range(1, 11))
-CSV_FIELDS = ("section", "problem", "strategy", "mode", "status", "plan_length", "parts", "total", "largest",
-              "mean", "planner_calls", "cache_hits", "wall_s", "steps", "paper_total")
-WIDTH, HEIGHT, DPI = 13.0, 9.0, 100  # results.png is WIDTH*DPI x HEIGHT*DPI pixels
-
-
-@dataclass
-class Section:
-    """One table group: the rover pair, or the demo scenario."""
-
-    name: str
-    title: str
-    robot_domain: Path
-    human_domain: Path
-    problems: list[tuple[str, Path]]
-    phrases: Path | None = None
-    rows: list[Row] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-    vacuous: list[str] = field(default_factory=list)
-
-    def index(self, problem: str) -> int:
-        return next((i for i, (n, _) in enumerate(self.problems) if n == problem), len(self.problems))
-
-    @property
-    def authors_pair(self) -> bool:
-        return (self.robot_domain.name, self.human_domain.name) == AUTHORS_PAIR
+from .report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.report
+    AUTHORS_PAIR,
+    CSV_FIELDS,
+    DPI,
+    HEIGHT,
+    MODES,
+    PAPER,
+    PAPER_PROBLEMS,
+    STRATEGIES,
+    WIDTH,
+    Section,
+    paper_total,
+    read_csv,
+    write_outputs,
+)
 
 
-def paper_total(section: Section, problem: str, strategy: str) -> int | None:
-    """The paper's figure to set beside ours: its MCE for mce, its OEG for oeg and oeg-minimal."""
-    key = {"mce": "mce", "oeg": "oeg", "oeg-minimal": "oeg"}.get(strategy)
-    if not section.authors_pair or key is None or problem not in PAPER_PROBLEMS:
-        return None
-    return PAPER[key][PAPER_PROBLEMS.index(problem)]
-
-
-# -- the CLI ------------------------------------------------------------------
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("report", help="reproduce the paper's rover table: results.md, .csv, .png")
     p.add_argument("--data", default=None, help="pair folder (default ../shared/data/rovers or $OEG_ROVERS_DIR)")
@@ -323,209 +291,3 @@ def _transcript(sec: Section, tag: str, robot, human, plan, strategy: str, mode:
 def _change_text(j: dict[str, object]) -> str:
     where = f"{j['action']} " if j.get("action") else ""
     return f"{j['change']} {j['kind']} {where}{j.get('atom') or j.get('value')}"
-
-
-# -- outputs --------------------------------------------------------------------
-def write_outputs(out: Path, sections: Sequence[Section], meta: dict[str, object], transcripts: Sequence[str]) -> None:
-    from .report_plot import plot
-
-    write_csv(out / "results.csv", sections)
-    (out / "results.md").write_text(markdown(sections, meta))
-    plot(out / "results.png", sections, meta, size=(WIDTH, HEIGHT), dpi=DPI)
-    if transcripts:
-        name = "transcripts.md"
-        head = "# Transcripts (`oeg explain` output, same robot plan as the report)\n\n"
-        (out / name).write_text(head + "\n".join(transcripts))
-
-
-def csv_rows(sections: Sequence[Section]) -> list[dict[str, object]]:
-    rows = []
-    for sec in sections:
-        for r in sec.rows:
-            ok = r.status == "ok"
-            rows.append({
-                "section": sec.name, "problem": r.problem, "strategy": r.strategy, "mode": r.mode,
-                "status": r.status, "plan_length": r.plan_length,
-                "parts": r.parts if ok else "", "total": r.total if ok else "",
-                "largest": r.largest if ok else "", "mean": f"{r.mean:.2f}" if ok else "",
-                "planner_calls": r.planner_calls, "cache_hits": r.cache_hits, "wall_s": f"{r.wall_s:.2f}",
-                "steps": " ".join(map(str, r.steps)), "paper_total": _blank(paper_total(sec, r.problem, r.strategy)),
-            })
-    return rows
-
-
-def write_csv(path: Path, sections: Sequence[Section]) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
-        w.writeheader()
-        w.writerows(csv_rows(sections))
-
-
-def _blank(v: object) -> object:
-    return "" if v is None else v
-
-
-def cell(r: Row, what: str) -> str:
-    """One markdown cell: the figure, or the run's status when it did not finish."""
-    if r.status != "ok":
-        return "–" if what != "total" else ("timeout" if r.status == "timeout" else "error")
-    v = getattr(r, what)
-    return f"{v:.2f}" if isinstance(v, float) else str(v)
-
-
-def markdown(sections: Sequence[Section], meta: dict[str, object]) -> str:
-    lines = [
-        "# Explanation sizes: the seed paper's rover table, reproduced",
-        "",
-        f"Generated by `{meta['command']}` on {meta['date']} in {float(meta['elapsed_s']) / 60:.1f} min "  # type: ignore[arg-type]
-        f"on a {meta['cores']}-core {meta['cpu']} ({meta['os']}, Python {meta['python']}), "
-        f"planner {meta['planner']}, timeout {float(meta['timeout']):g} s per problem, strategy and mode, "  # type: ignore[arg-type]
-        f"{meta['jobs']} planner call(s) in parallel.",
-        "",
-        "Every strategy and mode of a problem explains the same robot plan (one optimal plan of M^R, computed once). "
-        "*parts*: sub-explanations; *total*: features in all of them; *largest* / *mean*: sub-explanation size; "
-        "*calls*: real planner calls; *wall*: seconds. Mode `tie-robust` is SEMANTICS.md's default; mode `plan` "
-        f"compares with the one plan the planner returns ({meta.get('plan_planner', meta['planner'])}; "
-        "another planner may break ties differently). Figure: [results.png](results.png); "
-        "figures as CSV: [results.csv](results.csv); "
-        "a full transcript: [transcripts.md](transcripts.md).",
-        "",
-    ]
-    for sec in sections:
-        lines += [f"## {sec.title}", ""]
-        if sec.authors_pair:
-            lines += summary_table(sec) + [""]
-        if len(sec.problems) == 1:
-            lines += _single_problem_table(sec) + [""]
-        else:
-            for strategy in _strategies(sec):
-                lines += [f"### {strategy}", ""] + _strategy_table(sec, strategy) + [""]
-        lines += discussion(sec, meta) + [""]
-    lines += ["![results](results.png)", ""]
-    return "\n".join(lines)
-
-
-def _strategies(sec: Section) -> list[str]:
-    return list(dict.fromkeys(r.strategy for r in sec.rows))
-
-
-def _modes(sec: Section) -> list[str]:
-    return list(dict.fromkeys(r.mode for r in sec.rows))
-
-
-def _strategy_table(sec: Section, strategy: str) -> list[str]:
-    paper = any(paper_total(sec, n, strategy) is not None for n, _ in sec.problems)
-    head = "| problem | length | mode | parts | total | largest | mean | calls | wall s |"
-    head += " paper |" if paper else ""
-    lines = [head, "|" + "---|" * (head.count("|") - 1)]
-    for r in sec.rows:
-        if r.strategy != strategy:
-            continue
-        line = (f"| {r.problem} | {r.plan_length or '–'} | {r.mode} | {cell(r, 'parts')} | {cell(r, 'total')} | "
-                f"{cell(r, 'largest')} | {cell(r, 'mean')} | {r.planner_calls} | {r.wall_s:.1f} |")
-        if paper:
-            p = paper_total(sec, r.problem, strategy)
-            line += f" {'' if p is None else p} |"
-        lines.append(line)
-    return lines
-
-
-def _single_problem_table(sec: Section) -> list[str]:
-    lines = ["| strategy | mode | length | parts | total | largest | mean | steps | calls | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in sec.rows:
-        steps = ", ".join(map(str, r.steps)) if r.status == "ok" and r.steps else "–"
-        lines.append(f"| {r.strategy} | {r.mode} | {r.plan_length or '–'} | {cell(r, 'parts')} | {cell(r, 'total')} | "
-                     f"{cell(r, 'largest')} | {cell(r, 'mean')} | {steps} | {r.planner_calls} | {r.wall_s:.1f} |")
-    lines += ["", "*steps*: the 0-based plan steps the sub-explanations precede (the plan length means "
-              "\"before reporting done\")."]
-    return lines
-
-
-def read_csv(path: Path) -> list[dict[str, str]]:
-    """Read results.csv back (tests and other tools)."""
-    with path.open(newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
-
-# -- the paper's table and the honest paragraph ---------------------------------
-def summary_table(sec: Section) -> list[str]:
-    """Totals in the paper's layout: one column per problem, the paper's two rows first."""
-    names = [n for n, _ in sec.problems]
-    lines = ["Total explanation size per problem (the paper's rows first; every OEG sub-explanation in the paper "
-             "has size 1):", "",
-             "| | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    for key, label in (("mce", "paper MCE"), ("oeg", "paper OEG")):
-        vals = [paper_total(sec, n, key) for n in names]
-        lines.append(f"| **{label}** | " + " | ".join("" if v is None else str(v) for v in vals) + " |")
-    by = {(r.problem, r.strategy, r.mode): r for r in sec.rows}
-    for mode in _modes(sec):
-        for strategy in _strategies(sec):
-            cells = [cell(by[(n, strategy, mode)], "total") if (n, strategy, mode) in by else "" for n in names]
-            largest = [by[(n, strategy, mode)].largest for n in names
-                       if (n, strategy, mode) in by and by[(n, strategy, mode)].status == "ok"]
-            tail = f" (largest part ≤ {max(largest)})" if largest and strategy.startswith("oeg") else ""
-            lines.append(f"| {strategy}, {mode}{tail} | " + " | ".join(cells) + " |")
-    return lines
-
-
-def _matches(sec: Section, strategy: str, mode: str) -> tuple[int, int, list[str]]:
-    """Return (problems equal to the paper, problems compared, 'pNN ours/paper' for the rest)."""
-    same, seen, diff = 0, 0, []
-    for r in sec.rows:
-        p = paper_total(sec, r.problem, strategy)
-        if r.strategy != strategy or r.mode != mode or r.status != "ok" or p is None:
-            continue
-        seen += 1
-        same += r.total == p
-        if r.total != p:
-            diff.append(f"{r.problem} {r.total}/{p}")
-    return same, seen, diff
-
-
-def discussion(sec: Section, meta: dict[str, object]) -> list[str]:
-    """Say plainly where and why our figures differ from the paper's, from the rows themselves."""
-    out: list[str] = ["**Where and why the numbers differ.**"]
-    if sec.authors_pair:
-        for mode in _modes(sec):
-            parts = []
-            for strategy in ("mce", "oeg", "oeg-minimal"):
-                same, seen, diff = _matches(sec, strategy, mode)
-                if seen:
-                    tail = f" (ours/paper: {', '.join(diff)})" if diff else ""
-                    parts.append(f"{strategy} equals the paper on {same} of {seen} finished problems{tail}")
-            if parts:
-                out.append(f"- Mode `{mode}`: " + "; ".join(parts) + ".")
-        out.append(
-            "- *Tie-robust versus plan equality.* The paper counts a step as unexpected when it differs from the one "
-            "plan a planner returns for the human model. In mode `tie-robust` a step is explained only if it starts "
-            "no optimal continuation at all, so equally good orders never cost a feature: on this pair every "
-            "difference but one makes M^H more permissive, and only \"take_image needs (calibrated ?i ?r)\" gives "
-            "the human a cheaper plan, hence totals near 1. Mode `plan` measures what the paper measured, and its "
-            f"figures depend on the planner's tie-breaking ({meta.get('plan_planner', meta['planner'])}); the authors "
-            "used another planner, so "
-            "equal totals are not to be expected everywhere.")
-    if sec.vacuous:
-        out.append(
-            f"- *Vacuous differences are never stated.* {len(sec.vacuous)} difference(s) change no transition under "
-            "PDDL's delete-then-add semantics: " + "; ".join(f"`{v}`" for v in sec.vacuous) + ". No strategy here "
-            "mentions them; a search that does (or counts them) reports larger totals.")
-    out.append(
-        "- *The monotonic condition.* `oeg` picks each e_k so that the prefix it explains stays explicable in every "
-        "model between M^H + E + e_k and M^R (later sub-explanations cannot undo it); that is why its total can "
-        "exceed MCE's, as in the paper. `oeg-minimal` only makes the current step explicable (the authors' public "
-        "code), so it needs fewer features but has no such guarantee. `mme` is the up-front analogue of the "
-        "monotonic condition.")
-    bad = [r for r in sec.rows if r.status != "ok"]
-    timeouts = [f"{r.problem} {r.strategy} ({r.mode})" for r in bad if r.status == "timeout"]
-    if timeouts:
-        out.append(f"- *Timeouts* (budget {float(meta['timeout']):g} s per problem, strategy and mode; "  # type: ignore[arg-type]
-                   f"recorded, not run to the end): {', '.join(timeouts)}.")
-    errors = [f"{r.problem} {r.strategy} ({r.mode}): {r.status[7:]}" for r in bad if r.status.startswith("error")]
-    if errors:
-        out.append("- *Errors* (the run failed; reported as a defect, not as a result): " + "; ".join(errors) + ".")
-    out.extend(f"- {n}" for n in sec.notes)
-    if not timeouts and not errors:
-        out.append("- Every run finished within its budget.")
-    return out
