@@ -90,10 +90,10 @@ class Judge:
         if not self.naive and ga.cost + self.oracle.bounds(model, states[k + 1])[0] > here.cost:
             return False  # h*(s_k) is known now, and h*(s_k+1) is already too high
         # h*(s_k) <= c(a_k) + h*(s_k+1): a plan from s_k+1 that meets this
-        # bound proves a_k explicable with no planner call. Two candidates:
-        # the robot's own rest, and the optimal plan just found with a_k
-        # taken out (the planner often returns the same actions in another
-        # equally good order).
+        # bound proves a_k explicable with no planner call. Candidates: the
+        # robot's own rest, and the optimal plan just found with a step of
+        # the same ground effects as a_k taken out (the planner often returns
+        # the same actions in another equally good order).
         hints = [self.plan[k + 1 :]]
         same = [i for i, s in enumerate(here.plan) if self._same_effect(model, s, ga)]
         hints += [here.plan[:i] + here.plan[i + 1 :] for i in same]
