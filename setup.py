@@ -27,10 +27,10 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "oeg = oeg_ros.cli:main",
-            "rover_executor = oeg_ros.nodes.executor:main",
-            "explainer = oeg_ros.nodes.explainer:main",
-            "mock_human = oeg_ros.nodes.mock_human:main",
+            "oeg = oeg_ros.tools.cli:main",
+            "rover_executor = oeg_ros.ros.executor:main",
+            "explainer = oeg_ros.ros.explainer:main",
+            "mock_human = oeg_ros.ros.mock_human:main",
         ],
     },
 )

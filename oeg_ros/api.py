@@ -12,13 +12,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import ModelError, PlanError, PlannerError
-from .explicability import Mode, check_robot_plan
-from .features import check_pair
-from .model import Model, Step, check_steps
-from .narration import Narrator, Phrases
-from .planning import Oracle
-from .strategies import Reconciler, Result
+from oeg_ros.core.errors import ModelError, PlanError, PlannerError
+from oeg_ros.core.explicability import Mode, check_robot_plan
+from oeg_ros.core.features import check_pair
+from oeg_ros.core.model import Model, Step, check_steps
+from oeg_ros.core.narration import Narrator, Phrases
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.strategies import Reconciler, Result
 
 PathLike = str | os.PathLike[str]
 
@@ -30,7 +30,7 @@ def load_pair(
     human_problem: PathLike | None = None,
 ) -> tuple[Model, Model]:
     """Load M^R and M^H; the human's files default to the robot's."""
-    from .pddl_io import load_model
+    from oeg_ros.planners.pddl_io import load_model
 
     robot = load_model(robot_domain, robot_problem)
     hd, hp = human_domain or robot_domain, human_problem or robot_problem
@@ -48,7 +48,7 @@ def make_oracle(
     progress: Callable[[Any], None] | None = None,
     naive: bool = False,
 ) -> Oracle:
-    from .pddl_io import UPBackend
+    from oeg_ros.planners.pddl_io import UPBackend
 
     return Oracle(
         UPBackend(planner, jobs),

@@ -26,3 +26,8 @@ def find_share(sub: str, marker: str) -> Path | None:
         if (c / marker).is_file():
             return c
     return None
+
+
+def demo_dir() -> Path:
+    """Return the shipped demo scenario: the source tree, else share/oeg_ros/config when installed."""
+    return find_share("config", "demo_robot_domain.pddl") or share_candidates("config")[0]

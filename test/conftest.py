@@ -26,11 +26,11 @@ from typing import Any
 import pytest
 
 from oeg_ros import api
-from oeg_ros.explicability import Judge, Mode
-from oeg_ros.features import Change, Kind, apply_changes, delta, gamma
-from oeg_ros.model import Atom, Model, State, Step
-from oeg_ros.planning import Oracle, PlanResult, Status
-from oeg_ros.strategies import Result
+from oeg_ros.core.explicability import Judge, Mode
+from oeg_ros.core.features import Change, Kind, apply_changes, delta, gamma
+from oeg_ros.core.model import Atom, Model, State, Step
+from oeg_ros.core.oracle import Oracle, PlanResult, Status
+from oeg_ros.core.strategies import Result
 
 ONLINE = ("oeg", "oeg-minimal")
 STRATEGIES = ("mce", "mme", "oeg", "oeg-minimal")
@@ -222,7 +222,7 @@ def write(dir_: Path, name: str, text: str) -> Path:
 
 
 def load_scenario(name: str, dir_: Path) -> Pair:
-    from oeg_ros.model import parse_plan
+    from oeg_ros.core.model import parse_plan
 
     rd, rp, hd, hp, plan = SCENARIOS[name]
     dir_.mkdir(parents=True, exist_ok=True)

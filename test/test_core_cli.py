@@ -17,8 +17,9 @@ from conftest import (
     write,
 )
 
-from oeg_ros.cli import Exit, main
-from oeg_ros.features import Change
+from oeg_ros.core.errors import Exit
+from oeg_ros.core.features import Change
+from oeg_ros.tools.cli import main
 
 
 def oeg(capsys: pytest.CaptureFixture[str], *argv: str | Path) -> tuple[int, str, str]:

@@ -7,10 +7,10 @@ from typing import Any
 import pytest
 from conftest import STRATEGIES, assert_no_repeated_queries, check_run, recorded_oracle, show, shown
 
-from oeg_ros.explicability import Judge
-from oeg_ros.features import apply_changes, delta, is_vacuous
-from oeg_ros.model import Step, forced_states, validate
-from oeg_ros.strategies import Reconciler
+from oeg_ros.core.explicability import Judge
+from oeg_ros.core.features import apply_changes, delta, is_vacuous
+from oeg_ros.core.model import Step, forced_states, validate
+from oeg_ros.core.strategies import Reconciler
 
 
 @pytest.mark.parametrize("name", ["tie-ab", "tie-ba"])

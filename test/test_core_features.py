@@ -10,9 +10,9 @@ import pytest
 from conftest import show, write
 
 from oeg_ros import api
-from oeg_ros.errors import MessageError, ModelError
-from oeg_ros.features import Change, Feature, Kind, apply_changes, delta, gamma, is_vacuous
-from oeg_ros.model import Model
+from oeg_ros.core.errors import MessageError, ModelError
+from oeg_ros.core.features import Change, Feature, Kind, apply_changes, delta, gamma, is_vacuous
+from oeg_ros.core.model import Model
 
 ROBOT_DOMAIN = """
 (define (domain feat)

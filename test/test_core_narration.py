@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from oeg_ros.errors import ModelError
-from oeg_ros.features import Change, Feature, Kind
-from oeg_ros.model import ActionSchema, Model, Step
-from oeg_ros.narration import Narrator, Phrases
+from oeg_ros.core.errors import ModelError
+from oeg_ros.core.features import Change, Feature, Kind
+from oeg_ros.core.model import ActionSchema, Model, Step
+from oeg_ros.core.narration import Narrator, Phrases
 
 TAKE_IMAGE = ActionSchema(
     "take_image",

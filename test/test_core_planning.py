@@ -18,14 +18,14 @@ from conftest import (
 )
 
 from oeg_ros import api
-from oeg_ros.errors import ModelError, PlannerError
-from oeg_ros.explicability import Judge
-from oeg_ros.features import apply_changes, delta
-from oeg_ros.model import Model, State, forced_states, validate
-from oeg_ros.narration import Narrator
-from oeg_ros.pddl_io import UPBackend
-from oeg_ros.planning import Oracle, PlanResult, Status
-from oeg_ros.strategies import Reconciler
+from oeg_ros.core.errors import ModelError, PlannerError
+from oeg_ros.core.explicability import Judge
+from oeg_ros.core.features import apply_changes, delta
+from oeg_ros.core.model import Model, State, forced_states, validate
+from oeg_ros.core.narration import Narrator
+from oeg_ros.core.oracle import Oracle, PlanResult, Status
+from oeg_ros.core.strategies import Reconciler
+from oeg_ros.planners.pddl_io import UPBackend
 
 # Walking a-b-c-d costs 1 per leg; the jump a-d costs 4: the optimum (3) takes more steps.
 ROADS_DOMAIN = """
@@ -193,7 +193,7 @@ def test_unknown_planner_is_bad_input() -> None:
 
 
 def test_repair_regrounds_a_step_whose_effects_do_not_depend_on_the_failing_argument() -> None:
-    from oeg_ros.model import ActionSchema, Step, repair
+    from oeg_ros.core.model import ActionSchema, Step, repair
 
     # drop(?r, ?s) empties store ?s; only the robot model requires ?s to be ?r's store.
     drop = ActionSchema("drop", (("?r", "rover"), ("?s", "store")), pre=frozenset({("store_of", "?s", "?r")}),

@@ -15,7 +15,7 @@ import pytest
 from conftest import STRATEGIES, assert_no_repeated_queries, check_run, parts_of, recorded_oracle, show
 
 from oeg_ros import api
-from oeg_ros.features import delta, is_vacuous
+from oeg_ros.core.features import delta, is_vacuous
 
 pytestmark = pytest.mark.shared
 

@@ -26,9 +26,9 @@ from conftest import (
 )
 
 from oeg_ros import api
-from oeg_ros.explicability import Judge
-from oeg_ros.features import Change, apply_changes, delta
-from oeg_ros.strategies import Reconciler
+from oeg_ros.core.explicability import Judge
+from oeg_ros.core.features import Change, apply_changes, delta
+from oeg_ros.core.strategies import Reconciler
 
 PRE_UNLOCK = "add precondition unlock (has ?k)"
 PRE_ENTER = "add precondition enter (charged)"

@@ -12,8 +12,10 @@ from pathlib import Path
 import pytest
 
 from oeg_ros.api import load_pair, make_oracle
-from oeg_ros.cli import Exit, demo_dir, main
-from oeg_ros.report import HEIGHT, WIDTH, read_csv
+from oeg_ros.core.errors import Exit
+from oeg_ros.resources import demo_dir
+from oeg_ros.tools.cli import main
+from oeg_ros.tools.report import HEIGHT, WIDTH, read_csv
 
 PROBLEM = """(define (problem tie) (:domain tie)
   (:init (ready))

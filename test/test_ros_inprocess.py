@@ -10,7 +10,7 @@ import pytest
 from test_ros_support import Recorder, domain_id, timeout_backend, ucs_backend, write_tiny
 
 from oeg_ros import api
-from oeg_ros.planning import Oracle
+from oeg_ros.core.oracle import Oracle
 
 pytestmark = pytest.mark.ros
 RUN_TIMEOUT_S = 300.0  # generous: planner calls on a loaded 2-core machine; we wait on a condition
@@ -34,9 +34,9 @@ def run(oracle: Any) -> Iterator[Any]:
     """Return run(strategy): the nodes' traffic, recorded until the mock human's summary."""
     from rclpy.parameter import Parameter
 
-    from oeg_ros.nodes.executor import RoverExecutor
-    from oeg_ros.nodes.explainer import Explainer
-    from oeg_ros.nodes.mock_human import MockHuman
+    from oeg_ros.ros.executor import RoverExecutor
+    from oeg_ros.ros.explainer import Explainer
+    from oeg_ros.ros.mock_human import MockHuman
 
     opened: list[tuple[Recorder, list[Any]]] = []
 

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from oeg_ros import messages
-from oeg_ros.features import Change
-from oeg_ros.model import Step
-from oeg_ros.session import Clearance, Explanation
+from oeg_ros.protocol import messages
+from oeg_ros.core.features import Change
+from oeg_ros.core.model import Step
+from oeg_ros.protocol.session import Clearance, Explanation
 
 ROOT = Path(__file__).resolve().parent.parent
 CHANGE = {"kind": "precondition", "action": "take_image", "atom": "(calibrated ?c)", "change": "add"}

@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 from test_ros_support import Recorder, domain_id, ros_env, write_tiny
 
-from oeg_ros.demo import node_command, ros_args
+from oeg_ros.tools.demo import node_command, ros_args
 
 pytestmark = pytest.mark.ros
 RUN_TIMEOUT_S = 240.0

@@ -9,12 +9,12 @@ import pytest
 from test_ros_support import timeout_backend, ucs_backend, write_tiny
 
 from oeg_ros import api
-from oeg_ros.features import Change, delta
-from oeg_ros.messages import DuplicateMessage, StaleMessage, changes_json
-from oeg_ros.model import Step, parse_plan
-from oeg_ros.observer import Observer
-from oeg_ros.planning import Oracle
-from oeg_ros.session import Session
+from oeg_ros.core.features import Change, delta
+from oeg_ros.core.model import Step, parse_plan
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.protocol.messages import DuplicateMessage, StaleMessage, changes_json
+from oeg_ros.protocol.observer import Observer
+from oeg_ros.protocol.session import Session
 
 PLAN = parse_plan("""
 (calibrate rover0 cam0 w0)

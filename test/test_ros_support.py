@@ -12,9 +12,9 @@ from typing import Any
 
 from conftest import reference_backend
 
-from oeg_ros import messages
-from oeg_ros.model import Model, State
-from oeg_ros.planning import PlanResult, Status
+from oeg_ros.protocol import messages
+from oeg_ros.core.model import Model, State
+from oeg_ros.core.oracle import PlanResult, Status
 
 # A rover that must calibrate before imaging and send from its base. The
 # human believes neither: calibrating (step 0) and driving back (step 3)
@@ -103,7 +103,7 @@ class Recorder:
         from rclpy.node import Node
         from std_msgs.msg import String
 
-        from oeg_ros.nodes.common import QOS
+        from oeg_ros.ros.common import QOS
 
         self.String = String
         self.ctx = Context()
@@ -139,7 +139,7 @@ class Recorder:
 
     def publisher(self, topic: str) -> Any:
         """Return a raw String publisher on an oeg_ros topic, with that topic's QoS."""
-        from oeg_ros.nodes.common import QOS
+        from oeg_ros.ros.common import QOS
 
         if topic not in self._pubs:
             self._pubs[topic] = self.node.create_publisher(self.String, topic, QOS[topic])

@@ -3,7 +3,7 @@
 Atoms are tuples ``(predicate, arg, ...)``; lifted arguments start with ``?``.
 Everything here is frozen and hashable so that models, states and plans can be
 cache keys. No planner and no PDDL parser is imported: those live in
-:mod:`oeg_ros.pddl_io`.
+:mod:`oeg_ros.planners.pddl_io`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
-from .errors import PlanError
+from oeg_ros.core.errors import PlanError
 
 Atom = tuple[str, ...]
 State = frozenset[Atom]

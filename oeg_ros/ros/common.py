@@ -1,6 +1,6 @@
 """What every oeg_ros node shares: QoS, JSON topics, parameters, diagnostics, a worker, main().
 
-Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.messages`),
+Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`),
 hand the work to a :class:`Worker` thread and return, so no callback ever
 blocks an executor on a planner call.
 """
@@ -23,9 +23,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from .. import messages
-from ..cli import Exit
-from ..errors import MessageError, ModelError, OegError, PlanError, PlannerError
+from oeg_ros.core.errors import Exit, MessageError, OegError, exit_code
+from oeg_ros.protocol import messages
 
 # Late joiners (and a restarted explainer) must see the current plan and the
 # explanations given so far: both are latched. Step and status traffic is
@@ -51,17 +50,6 @@ QOS: dict[str, QoSProfile] = {
     "/human_model/update": LATCHED_LOG,
 }
 COUNTERS = ("invalid", "oversized", "stale", "duplicate", "timeouts")
-
-
-def exit_code(err: OegError) -> int:
-    """Map an error to the named exit codes the ``oeg`` CLI uses."""
-    if isinstance(err, ModelError):
-        return Exit.BAD_MODEL
-    if isinstance(err, PlanError):
-        return Exit.BAD_PLAN
-    if isinstance(err, PlannerError):
-        return Exit.PLANNER
-    return Exit.USAGE
 
 
 class Diagnostics:

@@ -11,14 +11,17 @@ import math
 from collections.abc import Sequence
 from enum import Enum
 
-from .errors import PlanError
-from .model import GroundAction, Model, State, Step, forced_states, validate
-from .planning import Oracle
+from oeg_ros.core.errors import PlanError
+from oeg_ros.core.model import GroundAction, Model, State, Step, forced_states, validate
+from oeg_ros.core.oracle import Oracle
 
 
 class Mode(str, Enum):
     TIE_ROBUST = "tie-robust"
     PLAN = "plan"
+
+
+MODES = tuple(m.value for m in Mode)  # the mode names every option and parameter accepts
 
 
 class Judge:

@@ -15,12 +15,14 @@ import threading
 import time
 from typing import Any
 
-from .. import api, messages
-from ..cli import demo_dir
-from ..errors import OegError
-from ..model import Step, read_plan
-from ..planning import Oracle
-from .common import JsonNode, main_for
+from oeg_ros import api
+from oeg_ros.core.errors import OegError
+from oeg_ros.core.model import Step, read_plan
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol import messages
+from oeg_ros.resources import demo_dir
+from oeg_ros.ros.common import JsonNode, main_for
 
 
 class RoverExecutor(JsonNode):
@@ -32,7 +34,7 @@ class RoverExecutor(JsonNode):
         dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
         prob = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
         plan_file = self.param("plan_file", "", "IPC plan to execute (empty: compute an optimal plan)")
-        planner = self.param("planner", "symk", "optimal planner: symk or fd")
+        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
         self.step_duration = self.param("step_duration_s", 1.0, "simulated duration of one step")
         self.wait_for_explainer = self.param("wait_for_explainer", True, "wait for clearance before each step")

@@ -12,12 +12,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import ModelError
-from .explicability import Judge, Mode
-from .features import Change, apply_changes
-from .messages import DuplicateMessage, MessageError, StaleMessage, is_older, step_json
-from .model import Model, Step
-from .planning import Oracle
+from oeg_ros.core.errors import ModelError
+from oeg_ros.core.explicability import Judge, Mode
+from oeg_ros.core.features import Change, apply_changes
+from oeg_ros.core.model import Model, Step
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.protocol.messages import DuplicateMessage, MessageError, StaleMessage, is_older, step_json
 
 
 @dataclass

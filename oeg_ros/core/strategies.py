@@ -12,10 +12,10 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
-from .explicability import Judge, Mode
-from .features import Change, apply_changes, delta, is_vacuous, mentions
-from .model import Model, Step
-from .planning import Oracle
+from oeg_ros.core.explicability import Judge, Mode
+from oeg_ros.core.features import Change, apply_changes, delta, is_vacuous, mentions
+from oeg_ros.core.model import Model, Step
+from oeg_ros.core.oracle import Oracle
 
 STRATEGIES = ("oeg", "oeg-minimal", "mce", "mme")
 Changes = frozenset[Change]

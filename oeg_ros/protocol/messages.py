@@ -16,10 +16,10 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-from .errors import MessageError
-from .features import Change
-from .model import Step
-from .resources import find_share, share_candidates
+from oeg_ros.core.errors import MessageError
+from oeg_ros.core.features import Change
+from oeg_ros.core.model import Step
+from oeg_ros.resources import find_share, share_candidates
 
 MAX_BYTES = 256 * 1024
 """Largest payload accepted or sent, in UTF-8 bytes: bounds the work a bad publisher can cause."""

@@ -16,9 +16,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from .errors import OegError, PlannerError
-from .explicability import Mode
-from .model import Model, Step
+from oeg_ros.core.errors import OegError, PlannerError
+from oeg_ros.core.explicability import MODES, Mode
+from oeg_ros.core.model import Model, Step
+from oeg_ros.planners.pddl_io import PLANNERS
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
 
@@ -85,8 +86,8 @@ def run_strategy(
     progress: Any = None,
 ) -> Row:
     """Run one strategy with a fresh oracle under a per-run time budget."""
-    from .api import make_oracle
-    from .strategies import Reconciler
+    from oeg_ros.api import make_oracle
+    from oeg_ros.core.strategies import Reconciler
 
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
     start = time.monotonic()
@@ -116,7 +117,7 @@ def robot_call(robot: Model, planner: str, timeout: float) -> tuple[tuple[Step, 
     itself comes from the deterministic configuration so that every
     strategy and mode explains the same, reproducible plan.
     """
-    from .api import make_oracle, robot_plan
+    from oeg_ros.api import make_oracle, robot_plan
 
     start = time.monotonic()
     make_oracle(planner, timeout).h(robot, robot.init)
@@ -132,8 +133,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--human-domain", default="human-domain-H.pddl")
     p.add_argument("--problems", default="p01..p10")
     p.add_argument("--strategies", default="oeg,oeg-minimal,mce")
-    p.add_argument("--explicability", choices=["tie-robust", "plan"], default="tie-robust")
-    p.add_argument("--planner", choices=["symk", "fd"], default="symk")
+    p.add_argument("--explicability", choices=MODES, default=MODES[0])
+    p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
@@ -142,7 +143,7 @@ def add_parser(sub: Any) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .api import load_pair
+    from oeg_ros.api import load_pair
 
     data = Path(args.data) if args.data else shared_rovers()
     if not data.is_dir():

@@ -19,10 +19,14 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import OegError, PlanError, PlannerError
-from .explicability import Mode
-from .features import Change, apply_changes, delta, mentions
-from .messages import (
+from oeg_ros.core.errors import PlanError, PlannerError, UsageError
+from oeg_ros.core.explicability import Mode
+from oeg_ros.core.features import Change, apply_changes, delta, mentions
+from oeg_ros.core.model import Model, Step, validate
+from oeg_ros.core.narration import Narrator
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.strategies import STRATEGIES, Reconciler, sort_changes
+from oeg_ros.protocol.messages import (
     DuplicateMessage,
     MessageError,
     StaleMessage,
@@ -31,12 +35,9 @@ from .messages import (
     is_older,
     step_json,
 )
-from .model import Model, Step, validate
-from .narration import Narrator
-from .planning import Oracle
-from .strategies import Reconciler, sort_changes
 
-STRATEGIES = ("oeg", "oeg-minimal", "mce", "mme", "none")
+# The explainer also runs without explaining ("none"), to show what would surprise.
+NODE_STRATEGIES = (*STRATEGIES, "none")
 Log = Callable[[str, str], None]
 
 
@@ -100,8 +101,8 @@ class Session:
         narrator: Narrator | None = None,
         log: Log | None = None,
     ) -> None:
-        if strategy not in STRATEGIES:
-            raise OegError(f"unknown strategy {strategy!r}; choose one of {', '.join(STRATEGIES)}")
+        if strategy not in NODE_STRATEGIES:
+            raise UsageError(f"unknown strategy {strategy!r}; choose one of {', '.join(NODE_STRATEGIES)}")
         self.robot, self.human, self.oracle = robot, human, oracle
         self.strategy, self.mode = strategy, Mode(mode)
         self.narrator = narrator or Narrator(robot)

@@ -13,12 +13,15 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .. import api, messages
-from ..cli import demo_dir
-from ..errors import OegError, PlannerError
-from ..observer import Observer, summary_line
-from ..planning import Oracle
-from .common import JsonNode, Worker, main_for
+from oeg_ros import api
+from oeg_ros.core.errors import PlannerError, UsageError
+from oeg_ros.core.explicability import MODES
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol import messages
+from oeg_ros.protocol.observer import Observer, summary_line
+from oeg_ros.resources import demo_dir
+from oeg_ros.ros.common import JsonNode, Worker, main_for
 
 PLAN_WAIT_S = 2.0  # a /plan overtaken by its steps is already queued or about to be taken
 
@@ -34,15 +37,15 @@ class MockHuman(JsonNode):
         rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"),
                         "robot domain: gives the vocabulary explanations use")
         rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "robot problem")
-        planner = self.param("planner", "symk", "optimal planner: symk or fd")
+        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
-        mode = self.param("explicability", "tie-robust", "tie-robust or plan (SEMANTICS.md)")
+        mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
         self.transcript = self.param("transcript", False, "print the person's view on stdout")
         self.explanation_wait = self.param("explanation_wait_s", 10.0,
                                            "longest wait for a message another one overtook (e.g. the "
                                            "explanation the executor says was given for a step)")
-        if mode not in ("tie-robust", "plan"):
-            raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
+        if mode not in MODES:
+            raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
         human = api.load_pair(rd, rp, hd, hp or None)[1]
         self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode)
         self.summaries: list[dict[str, Any]] = []

@@ -22,9 +22,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ModelError
-from .features import Change, Kind
-from .model import Atom, Model, Step
+from oeg_ros.core.errors import ModelError
+from oeg_ros.core.features import Change, Kind
+from oeg_ros.core.model import Atom, Model, Step
 
 _SLOT = re.compile(r"\{(\?[\w-]+|\d+)\}")
 

@@ -1,6 +1,6 @@
 """Tables and files of ``oeg report``: the paper's figures, sections, CSV and markdown.
 
-Kept apart from :mod:`oeg_ros.report`, which runs the strategies, so that
+Kept apart from :mod:`oeg_ros.tools.report`, which runs the strategies, so that
 ``--replot`` and the tests read and write results without running anything.
 """
 
@@ -11,10 +11,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .bench import Row
+from oeg_ros.core.explicability import MODES  # noqa: F401 - re-exported
+from oeg_ros.core.strategies import STRATEGIES as CORE_STRATEGIES
+from oeg_ros.tools.bench import Row
 
-STRATEGIES = ("mce", "mme", "oeg", "oeg-minimal")
-MODES = ("tie-robust", "plan")
+# The report lists the up-front baselines first, then the online strategies.
+STRATEGIES = tuple(sorted(CORE_STRATEGIES))
 AUTHORS_PAIR = ("oeg-robot-domain.pddl", "human-domain-H.pddl")
 # Zhang, Sreedharan, Kambhampati et al., "Online Explanation Generation for
 # Human-Robot Teaming": total explanation size on IPC rovers p01..p10.
@@ -60,12 +62,10 @@ def paper_total(section: Section, problem: str, strategy: str) -> int | None:
 
 # -- the CLI ------------------------------------------------------------------
 # -- outputs --------------------------------------------------------------------
-def write_outputs(out: Path, sections: Sequence[Section], meta: dict[str, object], transcripts: Sequence[str]) -> None:
-    from .report_plot import plot
-
+def write_tables(out: Path, sections: Sequence[Section], meta: dict[str, object], transcripts: Sequence[str]) -> None:
+    """Write results.csv, results.md and transcripts.md (the figure is report_plot's)."""
     write_csv(out / "results.csv", sections)
     (out / "results.md").write_text(markdown(sections, meta))
-    plot(out / "results.png", sections, meta, size=(WIDTH, HEIGHT), dpi=DPI)
     if transcripts:
         name = "transcripts.md"
         head = "# Transcripts (`oeg explain` output, same robot plan as the report)\n\n"

@@ -10,7 +10,7 @@ oracle answers from what it already knows whenever it soundly can:
   costs) from a superset state s0 ⊇ s has h*_M0(s0) <= h*_M(s). A known plan
   valid in M from s gives an upper bound. When the two meet, h* is known.
 
-The planner itself is injected (see :class:`oeg_ros.pddl_io.UPBackend`), so
+The planner itself is injected (see :class:`oeg_ros.planners.pddl_io.UPBackend`), so
 this module never imports unified-planning.
 """
 
@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import TypeVar
 
-from .errors import PlannerError
-from .model import ActionSchema, Model, State, Step, repair, validate
+from oeg_ros.core.errors import PlannerError
+from oeg_ros.core.model import ActionSchema, Model, State, Step, repair, validate
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -250,7 +250,7 @@ class Oracle:
 
         ``inf`` as the lower bound means known unsolvable; as the upper bound,
         no valid plan is known. Callers use it to refute explicability
-        cheaply (see :class:`oeg_ros.explicability.Judge`).
+        cheaply (see :class:`oeg_ros.core.explicability.Judge`).
         """
         if not (self.use_cache and self.use_bounds):
             return 0.0, math.inf

@@ -7,6 +7,8 @@ says where the problem is, as Fast Downward does for parse errors.
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 
 class OegError(Exception):
     """Base of every error this package raises on purpose."""
@@ -48,3 +50,29 @@ class PlannerError(OegError):
 
 class MessageError(OegError):
     """A ROS message payload is not valid JSON or does not match its schema."""
+
+
+class UsageError(OegError):
+    """A request names something that does not exist: a strategy, a planner, a mode, a bad number."""
+
+
+class Exit(IntEnum):
+    """Named exit codes of the ``oeg`` command and of every node: other tools rely on these numbers."""
+
+    OK = 0
+    FAILURE = 1  # the job ran but its outcome is negative (e.g. demo surprises)
+    USAGE = 2
+    BAD_MODEL = 3
+    BAD_PLAN = 4
+    PLANNER = 5
+
+
+def exit_code(err: OegError) -> Exit:
+    """Map an error to its named exit code (the one mapping the CLI and the nodes share)."""
+    if isinstance(err, ModelError):
+        return Exit.BAD_MODEL
+    if isinstance(err, PlanError):
+        return Exit.BAD_PLAN
+    if isinstance(err, PlannerError):
+        return Exit.PLANNER
+    return Exit.USAGE

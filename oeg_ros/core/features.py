@@ -12,8 +12,8 @@ from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Any
 
-from .errors import MessageError, ModelError
-from .model import ActionSchema, Atom, Model, atom_text, parse_atom
+from oeg_ros.core.errors import MessageError, ModelError
+from oeg_ros.core.model import ActionSchema, Atom, Model, atom_text, parse_atom
 
 
 class Kind(str, Enum):

@@ -1,7 +1,7 @@
 """The one module that talks to unified-planning: reading PDDL and running planners.
 
 Models are converted at the border into the frozen structures of
-:mod:`oeg_ros.model`; the rest of the package never sees a UP object.
+:mod:`oeg_ros.core.model`; the rest of the package never sees a UP object.
 """
 
 from __future__ import annotations
@@ -13,11 +13,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .errors import ModelError
-from .model import ActionSchema, Atom, Model, State, Step
-from .planning import PlanResult, Status
+from oeg_ros.core.errors import ModelError, UsageError
+from oeg_ros.core.model import ActionSchema, Atom, Model, State, Step
+from oeg_ros.core.oracle import PlanResult, Status
 
 ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
+PLANNERS = tuple(ENGINES)  # the planner names every option and parameter accepts
 # SymK's default bidirectional search picks directions by measured time, so
 # among optimal plans it returns a different one from run to run. Forward
 # search is deterministic but much slower on hard tasks (rovers p08: over
@@ -169,7 +170,7 @@ class UPBackend:
 
     def __init__(self, planner: str = "symk", jobs: int = 1, deterministic: bool = False) -> None:
         if planner not in ENGINES:
-            raise ModelError(f"unknown planner {planner!r}; choose one of {', '.join(ENGINES)}")
+            raise UsageError(f"unknown planner {planner!r}; choose one of {', '.join(ENGINES)}")
         self.planner = planner
         self.engine_name = ENGINES[planner]
         self.jobs = max(1, jobs)

@@ -18,12 +18,15 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
-from .cli import Exit, demo_dir
+from oeg_ros.core.errors import Exit
+from oeg_ros.core.explicability import MODES
+from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol.session import NODE_STRATEGIES
+from oeg_ros.resources import demo_dir
 
-STRATEGIES = ("oeg", "oeg-minimal", "mce", "mme", "none")
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
 NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
 
@@ -35,10 +38,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--robot-problem", default=str(d / "demo_problem.pddl"), help="robot's PDDL problem")
     p.add_argument("--human-domain", default=str(d / "demo_human_domain.pddl"), help="human's PDDL domain (M^H)")
     p.add_argument("--human-problem", default=None, help="human's PDDL problem (default: the robot's)")
-    p.add_argument("--strategy", choices=STRATEGIES, default="oeg", help="'none' shows what would surprise")
-    p.add_argument("--explicability", choices=["tie-robust", "plan"], default="tie-robust")
+    p.add_argument("--strategy", choices=NODE_STRATEGIES, default="oeg", help="'none' shows what would surprise")
+    p.add_argument("--explicability", choices=MODES, default=MODES[0])
     p.add_argument("--phrases", default=None, help="YAML narration phrases (default: the demo's, on the demo models)")
-    p.add_argument("--planner", choices=["symk", "fd"], default="symk")
+    p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--planner-timeout", type=float, default=120.0, help="seconds per planner call")
     p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
     p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
@@ -69,7 +72,7 @@ def node_command(name: str) -> list[str]:
     script = Path(sys.executable).parent / name
     if script.is_file() and os.access(script, os.X_OK):
         return [str(script)]
-    return [sys.executable, "-m", f"oeg_ros.nodes.{NODES[name]}"]
+    return [sys.executable, "-m", f"oeg_ros.ros.{NODES[name]}"]
 
 
 def ros_args(params: dict[str, object]) -> list[str]:
@@ -214,8 +217,3 @@ def run(args: argparse.Namespace) -> int:
         return Exit.FAILURE
     return Exit.OK
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    from .cli import main as cli_main
-
-    return cli_main(["demo", *(argv if argv is not None else sys.argv[1:])])

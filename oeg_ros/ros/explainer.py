@@ -1,6 +1,6 @@
 """explainer: publish each sub-explanation on /explanation just before its step, then clear the step.
 
-All reasoning lives in :class:`oeg_ros.session.Session`; this node converts
+All reasoning lives in :class:`oeg_ros.protocol.session.Session`; this node converts
 messages and runs the session on a worker thread, so a planner call never
 blocks a callback (nor, through a callback, the executor waiting on it).
 """
@@ -13,13 +13,16 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
-from .. import api, messages
-from ..cli import demo_dir
-from ..errors import OegError
-from ..narration import Narrator
-from ..planning import Oracle
-from ..session import STRATEGIES, Session
-from .common import JsonNode, Worker, main_for
+from oeg_ros import api
+from oeg_ros.core.errors import UsageError
+from oeg_ros.core.explicability import MODES
+from oeg_ros.core.narration import Narrator
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol import messages
+from oeg_ros.protocol.session import NODE_STRATEGIES, Session
+from oeg_ros.resources import demo_dir
+from oeg_ros.ros.common import JsonNode, Worker, main_for
 
 
 class Explainer(JsonNode):
@@ -32,14 +35,14 @@ class Explainer(JsonNode):
         rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
         hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
         hp = self.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
-        strategy = self.param("strategy", "oeg", f"one of {', '.join(STRATEGIES)}")
-        mode = self.param("explicability", "tie-robust", "tie-robust or plan (SEMANTICS.md)")
-        planner = self.param("planner", "symk", "optimal planner: symk or fd")
+        strategy = self.param("strategy", "oeg", f"one of {', '.join(NODE_STRATEGIES)}")
+        mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
+        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
         phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
                              "auto: the demo's phrases on the demo robot model, else generic")
-        if mode not in ("tie-robust", "plan"):
-            raise OegError(f"explicability must be tie-robust or plan, not {mode!r}")
+        if mode not in MODES:
+            raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
         if phrases == "auto":
             demo = Path(rd).resolve() == (d / "demo_robot_domain.pddl").resolve()
             phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from .report_tables import Section
+    from oeg_ros.tools.report_tables import Section
 
 COLOURS = {"mce": "#4c72b0", "mme": "#55a868", "oeg": "#dd8452", "oeg-minimal": "#c44e52"}
 HATCH = {"tie-robust": "", "plan": "///"}
@@ -28,7 +28,7 @@ def plot(path: Path, sections: Sequence[Section], meta: dict[str, object], size:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    from .report_tables import paper_total
+    from oeg_ros.tools.report_tables import paper_total
 
     groups = [(sec, name) for sec in sections for name, _ in sec.problems]
     strategies = list(dict.fromkeys(r.strategy for sec in sections for r in sec.rows)) or list(COLOURS)

@@ -3,34 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import importlib
-import importlib.util
 import json
 import sys
 import time
 from collections.abc import Sequence
-from enum import IntEnum
-from pathlib import Path
 
-from .errors import ModelError, OegError, PlanError, PlannerError
-
-
-class Exit(IntEnum):
-    """Named exit codes: other tools rely on these numbers."""
-
-    OK = 0
-    FAILURE = 1  # the job ran but its outcome is negative (e.g. demo surprises)
-    USAGE = 2
-    BAD_MODEL = 3
-    BAD_PLAN = 4
-    PLANNER = 5
-
-
-def demo_dir() -> Path:
-    """Return the shipped demo scenario: the source tree, else share/oeg_ros/config when installed."""
-    from .resources import find_share, share_candidates
-
-    return find_share("config", "demo_robot_domain.pddl") or share_candidates("config")[0]
+from oeg_ros.core.errors import Exit, OegError, exit_code
+from oeg_ros.core.explicability import MODES
+from oeg_ros.core.strategies import STRATEGIES
+from oeg_ros.planners.pddl_io import PLANNERS
 
 
 def add_model_args(p: argparse.ArgumentParser) -> None:
@@ -41,7 +22,7 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 
 def add_planner_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--planner", choices=["symk", "fd"], default="symk")
+    p.add_argument("--planner", choices=PLANNERS, default="symk")
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per planner call")
     p.add_argument("--jobs", type=int, default=1, help="planner calls in parallel")
 
@@ -57,9 +38,9 @@ def progress_printer(enabled: bool):  # type: ignore[no-untyped-def]
 
 
 def cmd_explain(args: argparse.Namespace) -> int:
-    from . import api
-    from .model import read_plan
-    from .narration import Narrator
+    from oeg_ros import api
+    from oeg_ros.core.model import read_plan
+    from oeg_ros.core.narration import Narrator
 
     say = progress_printer(not args.quiet)
     robot, human = api.load_pair(args.robot_domain, args.robot_problem, args.human_domain, args.human_problem)
@@ -76,8 +57,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 
 def cmd_features(args: argparse.Namespace) -> int:
-    from . import api
-    from .features import delta, is_vacuous
+    from oeg_ros import api
+    from oeg_ros.core.features import delta, is_vacuous
 
     robot, human = api.load_pair(args.robot_domain, args.robot_problem, args.human_domain, args.human_problem)
     changes = delta(robot, human)
@@ -93,7 +74,7 @@ def cmd_features(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from . import api
+    from oeg_ros import api
 
     model = api.load_pair(args.domain, args.problem)[0]
     oracle = api.make_oracle(args.planner, args.timeout)
@@ -114,8 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     ex = sub.add_parser("explain", help="explain a robot plan to a human model")
     add_model_args(ex)
     ex.add_argument("--plan", help="robot plan (IPC format); default: an optimal plan of M^R")
-    ex.add_argument("--strategy", choices=["oeg", "oeg-minimal", "mce", "mme"], default="oeg")
-    ex.add_argument("--explicability", choices=["tie-robust", "plan"], default="tie-robust")
+    ex.add_argument("--strategy", choices=STRATEGIES, default="oeg")
+    ex.add_argument("--explicability", choices=MODES, default=MODES[0])
     ex.add_argument("--phrases", help="YAML narration phrases")
     ex.add_argument("--json", action="store_true", help="print exactly one JSON object")
     ex.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -134,12 +115,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_args(pl)
     pl.set_defaults(func=cmd_plan)
 
-    from . import bench
+    from oeg_ros.tools import bench, demo, report
 
-    bench.add_parser(sub)
-    for name in ("report", "demo"):
-        if importlib.util.find_spec(f"oeg_ros.{name}") is not None:
-            importlib.import_module(f"oeg_ros.{name}").add_parser(sub)
+    for tool in (bench, report, demo):
+        tool.add_parser(sub)
     return ap
 
 
@@ -151,18 +130,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         return int(args.func(args))
-    except ModelError as err:
-        print(f"oeg: error: bad model input: {err}", file=sys.stderr)
-        return Exit.BAD_MODEL
-    except PlanError as err:
-        print(f"oeg: error: {err}", file=sys.stderr)
-        return Exit.BAD_PLAN
-    except PlannerError as err:
-        print(f"oeg: error: planner failure: {err}", file=sys.stderr)
-        return Exit.PLANNER
     except OegError as err:
-        print(f"oeg: error: {err}", file=sys.stderr)
-        return Exit.USAGE
+        code = exit_code(err)
+        what = {Exit.BAD_MODEL: "bad model input: ", Exit.PLANNER: "planner failure: "}.get(code, "")
+        print(f"oeg: error: {what}{err}", file=sys.stderr)
+        return code
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

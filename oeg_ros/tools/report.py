@@ -17,10 +17,11 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from .bench import Row, expand_problems, problem_file, robot_call, run_strategy, shared_rovers
-from .errors import OegError
-from .explicability import Mode
-from .report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.report
+from oeg_ros.core.errors import OegError
+from oeg_ros.core.explicability import Mode
+from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.tools.bench import Row, expand_problems, problem_file, robot_call, run_strategy, shared_rovers
+from oeg_ros.tools.report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.tools.report
     AUTHORS_PAIR,
     CSV_FIELDS,
     DPI,
@@ -33,8 +34,16 @@ from .report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.
     Section,
     paper_total,
     read_csv,
-    write_outputs,
+    write_tables,
 )
+
+
+def write_outputs(out: Path, sections: Sequence[Section], meta: dict[str, object], transcripts: Sequence[str]) -> None:
+    """Write every output of a report: the tables, then the figure."""
+    from oeg_ros.tools.report_plot import plot
+
+    write_tables(out, sections, meta, transcripts)
+    plot(out / "results.png", sections, meta, size=(WIDTH, HEIGHT), dpi=DPI)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -45,7 +54,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--problems", default="p01..p10", help="p01..p10, p01,p03 or '' for none")
     p.add_argument("--strategies", default=",".join(STRATEGIES))
     p.add_argument("--modes", default=",".join(MODES), help="explicability modes: tie-robust,plan")
-    p.add_argument("--planner", choices=["symk", "fd"], default="symk")
+    p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy (and mode)")
     p.add_argument("--robot-timeout", type=float, default=1800.0,
                    help="seconds for the robot's own planning call (kept apart: without a robot plan nothing runs)")
@@ -61,7 +70,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 
 def run(args: argparse.Namespace) -> int:
-    from .cli import Exit
+    from oeg_ros.core.errors import Exit
 
     say = _progress(not args.quiet)
     if args.replot:
@@ -111,8 +120,8 @@ def run(args: argparse.Namespace) -> int:
 
 def replot(args: argparse.Namespace) -> int:
     """Redraw results.png from results.csv (same figures, current drawing code)."""
-    from .cli import Exit
-    from .report_plot import plot
+    from oeg_ros.core.errors import Exit
+    from oeg_ros.tools.report_plot import plot
 
     out = Path(args.out)
     if not (out / "results.csv").is_file():
@@ -152,7 +161,7 @@ def _progress(enabled: bool) -> Callable[[str], None]:
 
 
 def _demo_section() -> Section | None:
-    from .cli import demo_dir
+    from oeg_ros.resources import demo_dir
 
     d = demo_dir()
     files = [d / f for f in ("demo_robot_domain.pddl", "demo_human_domain.pddl", "demo_problem.pddl")]
@@ -178,7 +187,7 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def _machine(args: argparse.Namespace, command: str) -> dict[str, object]:
-    from .pddl_io import UPBackend
+    from oeg_ros.planners.pddl_io import UPBackend
 
     cpu = platform.processor() or platform.machine()
     try:
@@ -205,7 +214,7 @@ def _machine(args: argparse.Namespace, command: str) -> dict[str, object]:
 
 def _plan_planner(planner: str) -> str:
     """Name the configuration that answers 'which plan does the planner return' (mode plan)."""
-    from .pddl_io import UPBackend
+    from oeg_ros.planners.pddl_io import UPBackend
 
     try:
         return UPBackend(planner, 1, deterministic=True).version()  # type: ignore[call-arg]
@@ -221,8 +230,8 @@ def _order(seq: Sequence[object], item: object) -> int:
 def _prepare(sec: Section, name: str, pfile: Path, strategies: Sequence[str], modes: Sequence[Mode],
              args: argparse.Namespace, say: Callable[[str], None]) -> tuple | None:  # type: ignore[type-arg]
     """Load one problem and compute the robot plan every strategy and mode will explain."""
-    from .api import load_pair
-    from .features import delta, is_vacuous
+    from oeg_ros.api import load_pair
+    from oeg_ros.core.features import delta, is_vacuous
 
     say(f"{name}: robot plan ...")
     try:
@@ -272,8 +281,8 @@ def _run_mode(sec: Section, name: str, pair: tuple, strategies: Sequence[str], m
 def _transcript(sec: Section, tag: str, robot, human, plan, strategy: str, mode: Mode,  # type: ignore[no-untyped-def]
                 args: argparse.Namespace) -> str:
     """Rerun one strategy through the API (same plan) and render it as ``oeg explain`` does."""
-    from . import api
-    from .narration import Narrator
+    from oeg_ros import api
+    from oeg_ros.core.narration import Narrator
 
     oracle = api.make_oracle(args.planner, args.timeout, args.jobs)
     oracle.deadline = time.monotonic() + args.timeout
