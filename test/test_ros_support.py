@@ -80,8 +80,14 @@ _ids = itertools.count()
 
 
 def domain_id() -> int:
-    """Return a ROS_DOMAIN_ID for one test: differs per test and (likely) per concurrent test process."""
-    return (os.getpid() * 7 + next(_ids) * 13) % 100 + 1
+    """Return a ROS_DOMAIN_ID for one test: differs per test and (likely) per concurrent test process.
+
+    OEG_TEST_DOMAIN_BASE and OEG_TEST_DOMAIN_SPAN give concurrent suites on one
+    machine disjoint ranges (default 1..100).
+    """
+    base = int(os.environ.get("OEG_TEST_DOMAIN_BASE", "1"))
+    span = int(os.environ.get("OEG_TEST_DOMAIN_SPAN", "100"))
+    return base + (os.getpid() * 7 + next(_ids) * 13) % span
 
 
 def ros_env(log_dir: Path, domain: int) -> dict[str, str]:
