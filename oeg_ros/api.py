@@ -47,11 +47,26 @@ def make_oracle(
     jobs: int = 1,
     progress: Callable[[Any], None] | None = None,
     naive: bool = False,
+    direct: bool | None = None,
 ) -> Oracle:
+    """Return an oracle for ``planner``; with SymK, calls go to the direct portfolio by default.
+
+    ``direct`` (default: unless $OEG_DIRECT is ``0``) grounds the model in
+    Python and runs the search portfolio of :mod:`oeg_ros.planners.engines`,
+    with the unified-planning engine as its fallback. The plan backend,
+    whose plans themselves are the answer (the robot's plan, mode ``plan``),
+    stays on the deterministic UP configuration so that plans do not change.
+    """
+    from oeg_ros.planners.engines import DirectBackend
     from oeg_ros.planners.pddl_io import UPBackend
 
+    if direct is None:
+        direct = os.environ.get("OEG_DIRECT", "1") != "0"
+    backend: Any = UPBackend(planner, jobs)
+    if direct and planner == "symk":
+        backend = DirectBackend(backend)
     return Oracle(
-        UPBackend(planner, jobs),
+        backend,
         plan_backend=UPBackend(planner, 1, deterministic=True),
         timeout=timeout,
         jobs=jobs,

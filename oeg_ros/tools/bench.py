@@ -21,6 +21,12 @@ from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
 from oeg_ros.planners.pddl_io import PLANNERS
 
+# The authors' Java implementation (satisficing planner), best OEG variant,
+# seconds per problem on a 2-core machine like ours (issue 8): the yardstick
+# `oeg bench` prints beside every row.
+PEER_S = {"p01": 10.0, "p02": 6.0, "p03": 4.0, "p04": 4.0, "p05": 51.0, "p06": 26.0, "p07": 40.0, "p08": 20.0,
+          "p09": 117.0, "p10": 132.0}
+
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
 
 
@@ -153,7 +159,7 @@ def main(args: argparse.Namespace) -> int:
     strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     rows: list[Row] = []
     header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
-              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}")
+              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
     print(header, flush=True)
     t0 = time.monotonic()
     for name in expand_problems(args.problems):
@@ -174,14 +180,30 @@ def main(args: argparse.Namespace) -> int:
                 row.strategy = "naive-min"
             rows.append(row)
             ratio = row.wall_s / robot_s if robot_s else 0.0
+            peer = PEER_S.get(name)
+            vs_peer = f"{peer:>8.0f}{row.wall_s / peer:>8.2f}" if peer else f"{'-':>8}{'-':>8}"
             print(f"{name:<8}{row.strategy:<14}{row.status[:8]:<9}{row.plan_length:>4}{row.parts:>6}{row.total:>6}"
                   f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{robot_s:>9.2f}"
-                  f"{ratio:>8.1f}", flush=True)
+                  f"{ratio:>8.1f}{vs_peer}", flush=True)
     if args.naive:
         _print_ratios(rows)
+    _print_targets(rows)
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
     return 0
+
+
+def _print_targets(rows: list[Row]) -> None:
+    """Say, per target of issue 8, whether this run meets it (x_peer is our wall time over the peer's)."""
+    unfinished = [f"{r.problem} {r.strategy} ({r.status})" for r in rows
+                  if r.status != "ok" and r.strategy != "naive-min"]
+    slower = [f"{r.problem} {r.wall_s:.1f}/{PEER_S[r.problem]:g} s" for r in rows
+              if r.strategy == "oeg" and r.problem in PEER_S and (r.status != "ok" or r.wall_s >= PEER_S[r.problem])]
+    oeg = [r for r in rows if r.strategy == "oeg" and r.status == "ok"]
+    print("\ntargets:")
+    print(f"  every run finished: {'yes' if not unfinished else 'no: ' + ', '.join(unfinished)}")
+    if oeg:
+        print(f"  oeg faster than the peer on every problem: {'yes' if not slower else 'no: ' + ', '.join(slower)}")
 
 
 def _print_ratios(rows: list[Row]) -> None:

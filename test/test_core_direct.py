@@ -1,0 +1,200 @@
+"""The direct planner path: Python grounding, SAS+ on stdin, a portfolio of searches, UP as the fallback.
+
+Every answer is compared with an independent planner (the suite's uniform
+cost search, or the unified-planning engine on rover problems); timeouts,
+failures and unsolvable tasks must come back as statuses, with no search
+process or temporary folder left behind.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import SCENARIOS, reference_backend, write
+
+from oeg_ros import api
+from oeg_ros.core.model import ActionSchema, Model, Step, forced_states, validate
+from oeg_ros.core.oracle import PlanResult, Status
+from oeg_ros.planners.engines import PORTFOLIO, DirectBackend, Search, run_portfolio, search_bin_dir
+from oeg_ros.planners.pddl_io import UPBackend
+from oeg_ros.planners.sas import ground, to_pddl, to_sas
+
+BIN = search_bin_dir()
+
+
+def _never(model: Model, state: Any, timeout: float) -> PlanResult:
+    raise AssertionError("the direct path fell back to unified-planning")
+
+
+def _states(pair: Any) -> list[tuple[Model, Any]]:
+    """Initial states and the forced states along the robot's plan, in both models."""
+    plan = pair.plan or reference_backend(pair.robot, pair.robot.init).plan or ()
+    out = []
+    for model in (pair.robot, pair.human):
+        for s in forced_states(model, plan):
+            out.append((model, s))
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_direct_portfolio_costs_equal_the_reference_search_on_every_forced_state(scenario: Any, name: str) -> None:
+    pair = scenario(name)
+    direct = DirectBackend(_never)
+    for model, state in _states(pair):
+        want = reference_backend(model, state)
+        got = direct(model, state, 60)
+        assert got.status is want.status, (name, sorted(state))
+        if want.status is Status.SOLVED:
+            assert got.cost == want.cost
+            assert got.plan is not None
+            v = validate(model, got.plan, state)
+            assert v.valid and v.cost == want.cost
+    assert direct.fallbacks == 0
+
+
+@pytest.mark.parametrize("search", PORTFOLIO, ids=lambda s: s.name)
+def test_every_portfolio_search_alone_finds_the_optimal_cost(scenario: Any, search: Search) -> None:
+    pair = scenario("travel")
+    direct = DirectBackend(_never, searches=(search,))
+    for model, state in _states(pair):
+        want = reference_backend(model, state)
+        got = direct(model, state, 60)
+        assert (got.status, got.cost) == (want.status, want.cost)
+
+
+def test_direct_and_unified_planning_agree_on_rover_problems(rovers: Path) -> None:
+    up = UPBackend("symk")
+    direct = DirectBackend(_never)
+    for prob in ("oeg-p01.pddl", "p02.pddl"):
+        robot, human = api.load_pair(rovers / "oeg-robot-domain.pddl", rovers / prob,
+                                     rovers / "human-domain-H.pddl", rovers / prob)
+        plan = up(robot, robot.init, 120).plan
+        assert plan is not None
+        for model in (robot, human):
+            for state in forced_states(model, plan)[::3]:
+                want, got = up(model, state, 120), direct(model, state, 120)
+                assert (got.status, got.cost) == (want.status, want.cost), (prob, model is robot)
+    assert direct.fallbacks == 0
+
+
+def test_relaxed_unreachable_goal_is_unsolvable_without_a_search(scenario: Any) -> None:
+    pair = scenario("unsolvable")
+    model = pair.human if not reference_backend(pair.human, pair.human.init).solvable else pair.robot
+    task = ground(model, model.init)
+    assert reference_backend(model, model.init).status is Status.UNSOLVABLE
+    assert task.unsolvable or DirectBackend(_never)(model, model.init, 60).status is Status.UNSOLVABLE
+
+
+LOCK_DOMAIN = """
+(define (domain lock)
+ (:requirements :strips :negative-preconditions)
+ (:predicates (locked) (open) (done))
+ (:action unlock :parameters () :precondition (and (not (open))) :effect (and (not (locked))))
+ (:action pass :parameters () :precondition (and (not (locked))) :effect (and (done))))
+"""
+# (open) holds and nothing deletes it: unlock never runs, but relaxed
+# reachability (which ignores negative preconditions) reaches (done).
+LOCK_PROBLEM = "(define (problem l) (:domain lock) (:init (locked) (open)) (:goal (done)))"
+
+
+def test_search_proves_unsolvable_what_relaxed_reachability_cannot(tmp_path: Path) -> None:
+    model = api.load_pair(write(tmp_path, "d.pddl", LOCK_DOMAIN), write(tmp_path, "p.pddl", LOCK_PROBLEM))[0]
+    assert reference_backend(model, model.init).status is Status.UNSOLVABLE
+    for search in PORTFOLIO:
+        assert DirectBackend(_never, searches=(search,))(model, model.init, 60).status is Status.UNSOLVABLE
+
+
+def counter_model(bits: int) -> Model:
+    """A binary counter from 0 to 2^bits - 1: a plan of 2^bits - 1 steps, hard for every search here.
+
+    Incrementing sets the lowest off bit and clears every bit below it: one
+    STRIPS action per bit. Built directly: the PDDL reader takes seconds on it.
+    """
+    names = [f"b{i}" for i in range(bits)]
+    actions = tuple(
+        ActionSchema(f"inc{i}", (), pre=frozenset((x,) for x in names[:i]), neg_pre=frozenset({(b,)}),
+                     add=frozenset({(b,)}), delete=frozenset((x,) for x in names[:i]))
+        for i, b in enumerate(names)
+    )
+    return Model("counter", "c", (), tuple((b, ()) for b in names), (), actions, frozenset(),
+                 frozenset((b,) for b in names))
+
+
+def _search_processes() -> list[str]:
+    """Processes of ours still running a search, the translator or the preprocessor."""
+    me = str(os.getpid())
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmd = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except OSError:
+            continue
+        if fields[1] == me and ("downward" in cmd or "translate" in cmd or "preprocess" in cmd):
+            out.append(cmd)
+    return out
+
+
+def test_timeout_becomes_a_status_and_leaves_no_process_or_folder(tmp_path: Path,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    model = counter_model(22)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    res = DirectBackend(_never)(model, model.init, 0.5)
+    assert res.status is Status.TIMEOUT and "timed out" in res.message
+    assert _search_processes() == []
+    assert list(scratch.iterdir()) == []
+
+
+def test_first_proof_wins_and_the_slower_searches_are_stopped(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    model = counter_model(4)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    assert BIN is not None
+    task = ground(model, model.init)
+    # A* answers in milliseconds, while the symbolic searches still wait
+    # for the translator (a Python process): those are the ones stopped.
+    status, text, why, _ = run_portfolio(to_sas(task), to_pddl(model, model.init), PORTFOLIO, 60, BIN)
+    assert (status, why) == (Status.SOLVED, "astar-lmcut-ss")
+    assert len([ln for ln in text.splitlines() if ln.startswith("(")]) == 15
+    assert _search_processes() == []
+    assert list(scratch.iterdir()) == []
+
+
+def test_a_failing_search_does_not_stop_the_others_and_all_failing_falls_back() -> None:
+    pytest.importorskip("up_symk")
+    bad = Search("bad", "no_such_search()")
+    good = PORTFOLIO[0]
+    calls: list[int] = []
+
+    def fallback(model: Model, state: Any, timeout: float) -> PlanResult:
+        calls.append(1)
+        return reference_backend(model, state, timeout)
+
+    from conftest import load_scenario
+
+    pair = load_scenario("keys", Path(tempfile.mkdtemp(prefix="oeg-test-")))
+    want = reference_backend(pair.robot, pair.robot.init)
+    mixed = DirectBackend(fallback, searches=(bad, good))(pair.robot, pair.robot.init, 60)
+    assert (mixed.status, mixed.cost, calls) == (Status.SOLVED, want.cost, [])
+    broken = DirectBackend(fallback, searches=(bad,))
+    res = broken(pair.robot, pair.robot.init, 60)
+    assert (res.status, res.cost, calls, broken.fallbacks) == (Status.SOLVED, want.cost, [1], 1)
+
+
+def test_duplicate_transitions_are_merged_and_irrelevant_facts_dropped(rovers: Path) -> None:
+    _, human = api.load_pair(rovers / "oeg-robot-domain.pddl", rovers / "oeg-p01.pddl",
+                             rovers / "human-domain-H.pddl", rovers / "oeg-p01.pddl")
+    task = ground(human, human.init)
+    drops = [op for op in task.operators if op.step.action == "drop"]
+    stores = {o for o, t in human.objects if t == "store"}
+    # The human's drop names a rover it does not use: one transition per store.
+    assert len(drops) == len(stores)
+    assert all(at[0] not in ("visible", "can_traverse") for at in task.facts)  # static: never a variable
+    assert Step("drop", drops[0].step.args) == drops[0].step
