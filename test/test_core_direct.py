@@ -198,3 +198,15 @@ def test_duplicate_transitions_are_merged_and_irrelevant_facts_dropped(rovers: P
     assert len(drops) == len(stores)
     assert all(at[0] not in ("visible", "can_traverse") for at in task.facts)  # static: never a variable
     assert Step("drop", drops[0].step.args) == drops[0].step
+
+
+def test_after_a_hard_call_the_winning_search_starts_alone_on_that_model() -> None:
+    direct = DirectBackend(_never)
+    key = ("model",)
+    assert direct._delays(key) == {"sym-fw": 2.0}  # first call: the default portfolio
+    direct._learn(key, "sym-fw", 1.0)
+    assert direct._delays(key) == {"sym-fw": 2.0}  # a cheap call teaches nothing
+    direct._learn(key, "sym-fw", 40.0)
+    assert direct._delays(key) == {"astar-lmcut-ss": 40.0, "sym-bd": 40.0, "sym-fw": 0.0}
+    assert direct._delays(("other",)) == {"sym-fw": 2.0}
+    assert direct.wins == {"sym-fw": 2}

@@ -145,6 +145,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
     p.add_argument("--json", help="also write the rows to this JSON file")
+    p.add_argument("--per-call", action="store_true",
+                   help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
     p.set_defaults(func=main)
 
 
@@ -160,6 +162,8 @@ def main(args: argparse.Namespace) -> int:
     rows: list[Row] = []
     header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
               f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
+    if args.per_call:
+        header = f"{'problem':<8}{'path':<8}{'calls':>6}{'median_s':>10}{'total_s':>10}"
     print(header, flush=True)
     t0 = time.monotonic()
     for name in expand_problems(args.problems):
@@ -169,6 +173,11 @@ def main(args: argparse.Namespace) -> int:
             plan, cost, robot_s = robot_call(robot, args.planner, args.timeout)
         except OegError as err:
             print(f"{name:<8}error: {err}", flush=True)
+            continue
+        if args.per_call:
+            from oeg_ros.tools.bench_calls import per_call
+
+            print("\n".join(per_call(name, robot, human, plan, args.timeout)), flush=True)
             continue
         todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if args.naive else [])
         for strategy, naive in todo:
