@@ -144,6 +144,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
+    p.add_argument("--naive-timeout", type=float, default=None,
+                   help="seconds per problem for the naive run (default: --timeout)")
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.add_argument("--per-call", action="store_true",
                    help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
@@ -183,8 +185,9 @@ def main(args: argparse.Namespace) -> int:
         for strategy, naive in todo:
             label = strategy + (" naive" if naive else "")
             print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
+            budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
             row = run_strategy(name, robot, human, plan, cost, strategy, planner=args.planner,
-                               timeout=args.timeout, mode=mode, jobs=args.jobs, naive=naive)
+                               timeout=budget, mode=mode, jobs=args.jobs, naive=naive)
             if naive:
                 row.strategy = "naive-min"
             rows.append(row)
