@@ -74,6 +74,15 @@ class Row:
     wall_s: float = 0.0
     steps: tuple[int, ...] = ()
     minimal: bool = True  # False: some part is the complete fallback (mode plan only)
+    cpu_s: float = 0.0  # CPU of this process and its reaped planner processes: the load-independent figure
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process plus every child it has waited for (planner searches, killed ones too)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def run_strategy(
@@ -98,13 +107,15 @@ def run_strategy(
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
     start = time.monotonic()
     oracle.deadline = start + timeout
+    cpu0 = cpu_seconds()
     rec = Reconciler(robot, human, plan, oracle, mode, progress=progress, naive=naive)
     try:
         res = rec.run(strategy, cost)
     except PlannerError as err:
         status = "timeout" if err.timeout else f"error: {err}"
         return Row(problem, strategy, mode.value, status, len(plan), planner_calls=oracle.stats.planner_calls,
-                   cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start)
+                   cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start,
+                   cpu_s=round(cpu_seconds() - cpu0, 1))
     sizes = [len(p.changes) for p in res.parts]
     return Row(
         problem, strategy, mode.value, "ok", len(plan), len(sizes), sum(sizes), max(sizes, default=0),
@@ -112,6 +123,7 @@ def run_strategy(
         oracle.stats.cache_hits + oracle.stats.bound_hits, round(time.monotonic() - start, 2),
         tuple(p.step for p in res.parts),
         all(p.minimal for p in res.parts),
+        round(cpu_seconds() - cpu0, 1),
     )
 
 
@@ -144,6 +156,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
+    p.add_argument("--naive-problems", default=None, help="problems for the naive run (default: --problems)")
     p.add_argument("--naive-timeout", type=float, default=None,
                    help="seconds per problem for the naive run (default: --timeout)")
     p.add_argument("--json", help="also write the rows to this JSON file")
@@ -163,7 +176,7 @@ def main(args: argparse.Namespace) -> int:
     strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     rows: list[Row] = []
     header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
-              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
+              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'cpu_s':>8}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
     if args.per_call:
         header = f"{'problem':<8}{'path':<8}{'calls':>6}{'median_s':>10}{'total_s':>10}"
     print(header, flush=True)
@@ -181,7 +194,8 @@ def main(args: argparse.Namespace) -> int:
 
             print("\n".join(per_call(name, robot, human, plan, args.timeout)), flush=True)
             continue
-        todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if args.naive else [])
+        naive_here = args.naive and (args.naive_problems is None or name in expand_problems(args.naive_problems))
+        todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if naive_here else [])
         for strategy, naive in todo:
             label = strategy + (" naive" if naive else "")
             print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
@@ -195,7 +209,7 @@ def main(args: argparse.Namespace) -> int:
             peer = PEER_S.get(name)
             vs_peer = f"{peer:>8.0f}{row.wall_s / peer:>8.2f}" if peer else f"{'-':>8}{'-':>8}"
             print(f"{name:<8}{row.strategy:<14}{row.status[:8]:<9}{row.plan_length:>4}{row.parts:>6}{row.total:>6}"
-                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{robot_s:>9.2f}"
+                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{row.cpu_s:>8.1f}{robot_s:>9.2f}"
                   f"{ratio:>8.1f}{vs_peer}", flush=True)
     if args.naive:
         _print_ratios(rows)
