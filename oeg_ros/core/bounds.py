@@ -1,0 +1,108 @@
+"""Bounds on h*(M, s) from what the cache knows, so that a planner call can be skipped.
+
+Why: most queries of a strategy are on models between M^H and M^R that
+differ from an already answered one by a change or two, from states along
+one plan. Two facts bound the answer without a call:
+
+* lower: a model M0 that *relaxes* M (fewer preconditions and deletes, more
+  adds, fewer goals, no dearer actions), from a superset state s0 ⊇ s, has
+  h*_M0(s0) <= h*_M(s); and M0 unsolvable from s0 means M unsolvable from s.
+  This holds for STRIPS models without negative preconditions only;
+* upper: a plan valid in M from s (a hint such as the rest of the robot's
+  plan, or a plan known to start in s) costs at least h*_M(s).
+
+When the two meet, h* is known. Both scans run under the cache's lock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+from oeg_ros.core.answers import PlanResult, Status
+from oeg_ros.core.cache import PlanCache, model_key
+from oeg_ros.core.model import Model, State, Step, repair, validate
+
+Best = tuple[int, tuple[Step, ...]]  # (cost, plan) of the cheapest plan known valid
+
+
+def relaxes(m0: Model, m: Model) -> bool:
+    """Tell whether every plan of ``m`` from s is a plan of ``m0`` from any s0 ⊇ s, no dearer.
+
+    Actions are paired by name: a human domain may list them in another
+    order than the robot's. An action of ``m`` that ``m0`` lacks (or declares
+    with other parameters) makes ``m0`` no relaxation.
+    """
+    if m0.uses_negation or m.uses_negation:
+        return model_key(m0) == model_key(m)
+    if not m0.goal <= m.goal:
+        return False
+    relaxed = m0.action_map
+    for a in m.actions:
+        a0 = relaxed.get(a.name)
+        if a0 is None or a0.params != a.params:
+            return False
+        if not (a0.pre <= a.pre and a0.add >= a.add and a0.cost <= a.cost):
+            return False
+        # A delete the action adds back changes nothing (deletes first, then adds).
+        if not (a0.delete - a0.add) <= (a.delete - a.add):
+            return False
+    return True
+
+
+class Bounds:
+    """Lower and upper bounds on h*(M, s) from a :class:`PlanCache`; memoises ``relaxes`` per id pair."""
+
+    def __init__(self, cache: PlanCache) -> None:
+        self.cache = cache
+        self._relax: dict[tuple[int, int], bool] = {}
+
+    def of(
+        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
+    ) -> tuple[float, Best | None]:
+        """Return (lower bound, cheapest valid plan or None); ``inf`` as the lower bound: unsolvable."""
+        with self.cache.lock:
+            low: float = lower
+            for k0, entries in self.cache.entries():
+                if not self._relaxes(k0, mid, model):
+                    continue
+                for s0, c0 in entries:
+                    if s0 >= state:
+                        if c0 is None:
+                            return math.inf, None
+                        low = max(low, c0)
+            candidates = (*map(tuple, hints), *self.cache.plans_at(state))
+        return low, self._cheapest(model, state, candidates)
+
+    def derive(
+        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
+    ) -> PlanResult | None:
+        """Return the answer when the bounds settle it (a derived result), else None."""
+        low, best = self.of(model, mid, state, hints, lower)
+        if low == math.inf:
+            return PlanResult(Status.UNSOLVABLE, derived=True)
+        if best is not None and best[0] <= low:
+            return PlanResult(Status.SOLVED, best[0], best[1], derived=True)
+        return None
+
+    def _relaxes(self, k0: int, k: int, model: Model) -> bool:
+        rk = (k0, k)
+        known = self._relax.get(rk)
+        if known is None:
+            known = self._relax[rk] = k0 == k or relaxes(self.cache.model(k0), model)
+        return known
+
+    @staticmethod
+    def _cheapest(model: Model, state: State, plans: Iterable[tuple[Step, ...]]) -> Best | None:
+        best: Best | None = None
+        for plan in plans:
+            v = validate(model, plan, state)
+            if not v.valid and v.failed_step is not None:
+                # A plan of a more permissive model often fails only for an
+                # argument the effects do not depend on: reground it.
+                fixed = repair(model, plan, state)
+                if fixed is not None:
+                    plan, v = fixed, validate(model, fixed, state)
+            if v.valid and (best is None or v.cost < best[0]):
+                best = (v.cost, plan)
+        return best
