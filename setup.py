@@ -15,6 +15,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
+        ("share/" + package_name + "/data/rovers", glob("data/rovers/*")),
     ],
     install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML"],
     extras_require={"report": ["matplotlib"]},

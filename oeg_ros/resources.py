@@ -1,9 +1,18 @@
-"""Find the package's data (config/, msg_schemas/) in a source tree, a pip install or an ament install."""
+"""Find the package's data (config/, msg_schemas/, data/rovers/) in a source tree, a pip install or an ament install.
+
+The same code must run from a checkout (files beside the package), from
+``pip install`` (setup.py puts them in ``<prefix>/share/oeg_ros``) and from
+``colcon build`` (ament's share directory), so every lookup tries those
+places in that order and takes the first that holds a known file.
+"""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
+
+ROVERS_ENV = "OEG_ROVERS_DIR"  # overrides where the rover benchmark pair is read from
 
 
 def share_candidates(sub: str) -> list[Path]:
@@ -31,3 +40,11 @@ def find_share(sub: str, marker: str) -> Path | None:
 def demo_dir() -> Path:
     """Return the shipped demo scenario: the source tree, else share/oeg_ros/config when installed."""
     return find_share("config", "demo_robot_domain.pddl") or share_candidates("config")[0]
+
+
+def rovers_dir() -> Path:
+    """Return the rover benchmark data: $OEG_ROVERS_DIR if set, else the shipped data/rovers."""
+    env = os.environ.get(ROVERS_ENV)
+    if env:
+        return Path(env)
+    return find_share("data/rovers", "oeg-robot-domain.pddl") or share_candidates("data/rovers")[0]

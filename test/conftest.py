@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import os
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ from oeg_ros.core.features import Change, Kind, apply_changes, delta, gamma
 from oeg_ros.core.model import Atom, Model, State, Step
 from oeg_ros.core.oracle import Oracle, PlanResult, Status
 from oeg_ros.core.strategies import Result
+from oeg_ros.resources import rovers_dir
 
 ONLINE = ("oeg", "oeg-minimal")
 STRATEGIES = ("mce", "mme", "oeg", "oeg-minimal")
@@ -48,15 +48,7 @@ def _core_tests_run_in_a_scratch_dir(request: pytest.FixtureRequest, tmp_path_fa
 
 
 # --------------------------------------------------------------------------
-# The authors' rover data (../shared/data/rovers), skipped cleanly when absent.
-
-
-def rovers_dir() -> Path:
-    env = os.environ.get("OEG_ROVERS_DIR")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
-
+# The authors' rover pair, shipped in data/rovers ($OEG_ROVERS_DIR overrides).
 
 ROVER_FILES = ("oeg-robot-domain.pddl", "human-domain-H.pddl", "oeg-p01.pddl", "p02.pddl")
 
@@ -65,8 +57,7 @@ ROVER_FILES = ("oeg-robot-domain.pddl", "human-domain-H.pddl", "oeg-p01.pddl", "
 def rovers() -> Path:
     d = rovers_dir()
     missing = [f for f in ROVER_FILES if not (d / f).is_file()]
-    if missing:
-        pytest.skip(f"rover data not found in {d} (missing {', '.join(missing)}); set OEG_ROVERS_DIR")
+    assert missing == [], f"rover data missing in {d}: the repository ships it in data/rovers"
     return d
 
 

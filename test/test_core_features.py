@@ -225,3 +225,10 @@ def test_names_are_lowercase_whatever_case_the_pddl_uses(tmp_path: Path) -> None
     for f in gamma(robot):
         text = json.dumps(Change(f, "add").to_json())
         assert text == text.lower()
+
+
+def test_a_model_is_named_after_its_domain_and_its_problem(tmp_path: Path) -> None:
+    dom = ROBOT_DOMAIN.replace("(domain feat)", "(domain Feat-Domain)")
+    prob = ROBOT_PROBLEM.replace("(problem fp) (:domain feat)", "(problem FP-1) (:domain Feat-Domain)")
+    robot, human = api.load_pair(write(tmp_path, "d.pddl", dom), write(tmp_path, "p.pddl", prob))
+    assert (robot.domain, robot.problem) == (human.domain, human.problem) == ("feat-domain", "fp-1")

@@ -3,7 +3,7 @@
 SEMANTICS.md: one change suffices for every strategy on each problem --
 "take_image needs (calibrated ?i ?r)" -- and the two delete effects of
 communicate_image_data that the action adds back are never worth saying.
-Skipped cleanly when ../shared/data/rovers (or $OEG_ROVERS_DIR) is absent.
+The pair is the one the repository ships in data/rovers.
 """
 
 from __future__ import annotations
@@ -16,8 +16,6 @@ from conftest import STRATEGIES, assert_no_repeated_queries, check_run, parts_of
 
 from oeg_ros import api
 from oeg_ros.core.features import delta, is_vacuous
-
-pytestmark = pytest.mark.shared
 
 PROBLEMS = {"p01": "oeg-p01.pddl", "p02": "p02.pddl"}
 CALIBRATED = "add precondition take_image (calibrated ?i ?r)"

@@ -13,7 +13,7 @@ import pytest
 
 from oeg_ros.api import load_pair, make_oracle
 from oeg_ros.core.errors import Exit
-from oeg_ros.resources import demo_dir
+from oeg_ros.resources import ROVERS_ENV
 from oeg_ros.tools.cli import main
 from oeg_ros.tools.report import HEIGHT, WIDTH, read_csv
 
@@ -52,8 +52,6 @@ def tie_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def demo_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    if not (demo_dir() / "demo_robot_domain.pddl").is_file():
-        pytest.skip("the shipped demo scenario is not there yet")
     out = tmp_path_factory.mktemp("demo") / "out"
     code = main(["report", "--problems", "", "--demo", "--strategies", "mce,oeg", "--modes", "tie-robust",
                  "--jobs", "1", "--timeout", "300", "--out", str(out), "--quiet"])
@@ -122,3 +120,15 @@ def test_demo_scenario_is_its_own_table_with_several_sub_explanations(demo_repor
     assert oeg["section"] == "demo" and int(oeg["parts"]) > 1
     mce = next(r for r in rows if r["strategy"] == "mce")
     assert int(mce["parts"]) == 1
+
+
+def test_report_runs_the_shipped_rover_pair_by_default(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.delenv(ROVERS_ENV, raising=False)
+    out = tmp_path / "out"
+    code = main(["report", "--problems", "p01", "--strategies", "oeg", "--modes", "tie-robust", "--no-demo",
+                 "--jobs", "1", "--timeout", "300", "--out", str(out), "--quiet"])
+    assert code == Exit.OK
+    (row,) = assert_files_agree(out)
+    assert (row["problem"], row["strategy"], row["status"], row["total"]) == ("p01", "oeg", "ok", "1")
+    assert "oeg-robot-domain.pddl vs human-domain-H.pddl" in (out / "results.md").read_text()
+    assert "(take_image" in (out / "transcripts.md").read_text()

@@ -65,6 +65,7 @@ class Exit(IntEnum):
     BAD_MODEL = 3
     BAD_PLAN = 4
     PLANNER = 5
+    INTERRUPTED = 130  # Ctrl-C: 128 + SIGINT, as shells report it
 
 
 def exit_code(err: OegError) -> Exit:

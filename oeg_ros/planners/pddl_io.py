@@ -48,7 +48,9 @@ def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) 
             raise ModelError(f"{what} file not found", context=str(path))
     reader = PDDLReader()
     try:
-        reader.parse_problem(str(dpath), None)
+        # The domain alone first, so its errors name the domain file; the
+        # domain's name survives only here (the problem's name replaces it).
+        domain_name = reader.parse_problem(str(dpath), None).name
     except Exception as err:  # noqa: BLE001 - the reader raises many kinds
         raise ModelError(f"cannot parse PDDL domain: {_one_line(err)}", context=str(dpath)) from err
     try:
@@ -56,7 +58,7 @@ def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) 
     except Exception as err:  # noqa: BLE001
         raise ModelError(f"cannot parse PDDL problem: {_one_line(err)}", context=str(ppath)) from err
     try:
-        return _from_up(up_problem, source=f"{dpath} + {ppath}")
+        return _from_up(up_problem, source=f"{dpath} + {ppath}", domain=domain_name)
     except ModelError as err:
         raise err.with_context(f"{dpath} + {ppath}") from None
 
@@ -84,7 +86,7 @@ def _conjuncts(exp: Any) -> list[Any]:
     return [a for c in exp.args for a in _conjuncts(c)] if exp.is_and() else [exp]
 
 
-def _from_up(p: Any, source: str) -> Model:
+def _from_up(p: Any, source: str, domain: str) -> Model:
     types = tuple(
         (t.name.lower(), t.father.name.lower() if t.father is not None else None) for t in p.user_types
     )
@@ -144,10 +146,9 @@ def _from_up(p: Any, source: str) -> Model:
             raise ModelError("goal: negative goals are not supported")
         goal.add(_atom(g, "goal"))
     objects = tuple((o.name.lower(), o.type.name.lower()) for o in p.all_objects)
-    domain_name = getattr(p, "name", "") or ""
     return Model(
-        domain=domain_name.lower(),
-        problem=domain_name.lower(),
+        domain=(domain or "").lower(),
+        problem=(getattr(p, "name", "") or "").lower(),
         types=types,
         predicates=tuple(sorted(preds)),
         objects=objects,

@@ -16,18 +16,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from oeg_ros.core.errors import OegError, PlannerError
+from oeg_ros.core.errors import Exit, OegError, PlannerError
 from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
 from oeg_ros.planners.pddl_io import PLANNERS
-
-DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
-
-
-def shared_rovers() -> Path:
-    """Return ../shared/data/rovers (or $OEG_ROVERS_DIR) next to the checkout."""
-    env = os.environ.get("OEG_ROVERS_DIR")
-    return Path(env) if env else DEFAULT_DATA
+from oeg_ros.resources import ROVERS_ENV, rovers_dir
 
 
 def problem_file(data: Path, name: str) -> Path:
@@ -128,7 +121,7 @@ def robot_call(robot: Model, planner: str, timeout: float) -> tuple[tuple[Step, 
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("bench", help="benchmark the strategies on the authors' rover pair")
-    p.add_argument("--data", default=None, help="rover data folder (default ../shared/data/rovers)")
+    p.add_argument("--data", default=None, help=f"rover data folder (default: shipped data/rovers, or ${ROVERS_ENV})")
     p.add_argument("--robot-domain", default="oeg-robot-domain.pddl")
     p.add_argument("--human-domain", default="human-domain-H.pddl")
     p.add_argument("--problems", default="p01..p10")
@@ -145,10 +138,10 @@ def add_parser(sub: Any) -> None:
 def main(args: argparse.Namespace) -> int:
     from oeg_ros.api import load_pair
 
-    data = Path(args.data) if args.data else shared_rovers()
+    data = Path(args.data) if args.data else rovers_dir()
     if not data.is_dir():
-        print(f"oeg bench: rover data not found at {data} (set --data or OEG_ROVERS_DIR)", file=sys.stderr)
-        return 3
+        print(f"oeg bench: rover data not found at {data} (set --data or {ROVERS_ENV})", file=sys.stderr)
+        return Exit.BAD_MODEL
     mode = Mode(args.explicability)
     strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     rows: list[Row] = []
@@ -181,7 +174,7 @@ def main(args: argparse.Namespace) -> int:
         _print_ratios(rows)
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
-    return 0
+    return Exit.OK
 
 
 def _print_ratios(rows: list[Row]) -> None:

@@ -136,7 +136,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"oeg: error: {what}{err}", file=sys.stderr)
         return code
     except KeyboardInterrupt:
-        return 130
+        return Exit.INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`oeg plan | head`): not an error of ours.
         sys.stderr.close()

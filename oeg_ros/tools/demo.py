@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
         dead = demo.wait()
     except KeyboardInterrupt:
         demo.stop()
-        return 130
+        return Exit.INTERRUPTED
     if dead is not None and demo.summary is None:
         code = demo.procs[dead].returncode if dead in demo.procs else None
         demo.stop()

@@ -20,7 +20,8 @@ from pathlib import Path
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.explicability import Mode
 from oeg_ros.planners.pddl_io import PLANNERS
-from oeg_ros.tools.bench import Row, expand_problems, problem_file, robot_call, run_strategy, shared_rovers
+from oeg_ros.resources import ROVERS_ENV, rovers_dir
+from oeg_ros.tools.bench import Row, expand_problems, problem_file, robot_call, run_strategy
 from oeg_ros.tools.report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.tools.report
     AUTHORS_PAIR,
     CSV_FIELDS,
@@ -48,7 +49,7 @@ def write_outputs(out: Path, sections: Sequence[Section], meta: dict[str, object
 
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("report", help="reproduce the paper's rover table: results.md, .csv, .png")
-    p.add_argument("--data", default=None, help="pair folder (default ../shared/data/rovers or $OEG_ROVERS_DIR)")
+    p.add_argument("--data", default=None, help=f"pair folder (default: the shipped data/rovers, or ${ROVERS_ENV})")
     p.add_argument("--robot-domain", default=AUTHORS_PAIR[0])
     p.add_argument("--human-domain", default=AUTHORS_PAIR[1])
     p.add_argument("--problems", default="p01..p10", help="p01..p10, p01,p03 or '' for none")
@@ -80,9 +81,9 @@ def run(args: argparse.Namespace) -> int:
     sections: list[Section] = []
     names = expand_problems(args.problems)
     if names:
-        data = Path(args.data) if args.data else shared_rovers()
+        data = Path(args.data) if args.data else rovers_dir()
         if not data.is_dir():
-            print(f"oeg report: pair folder not found at {data} (set --data or OEG_ROVERS_DIR)", file=sys.stderr)
+            print(f"oeg report: pair folder not found at {data} (set --data or {ROVERS_ENV})", file=sys.stderr)
             return Exit.BAD_MODEL
         title = "Authors' rover pair" if (args.robot_domain, args.human_domain) == AUTHORS_PAIR else "Pair"
         sections.append(Section("rovers", f"{title}: {args.robot_domain} vs {args.human_domain}",

@@ -1,0 +1,59 @@
+"""A pip install carries the package's data to share/oeg_ros, and the installed package finds it there.
+
+The source tree is copied (without .venv and .git) and installed with pip
+into a fresh virtual environment that has none of the source tree on its
+path, so what the installed code finds can only be what setup.py installed.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SKIP = shutil.ignore_patterns(".git", ".venv", "build", "install", "log", "__pycache__", "*.egg-info", ".*_cache")
+
+PROBE = """
+import json
+from oeg_ros.resources import demo_dir, find_share, rovers_dir
+print(json.dumps({"rovers": str(rovers_dir()), "config": str(demo_dir()),
+                  "schemas": str(find_share("msg_schemas", "plan.json"))}))
+"""
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, str]]:
+    base = tmp_path_factory.mktemp("install")
+    src, env = base / "src", base / "venv"
+    shutil.copytree(ROOT, src, ignore=SKIP)
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env)], check=True, timeout=120)
+    pip = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--prefix", str(env), str(src)],
+                         capture_output=True, text=True, timeout=600)
+    assert pip.returncode == 0, pip.stderr[-2000:]
+    shutil.rmtree(src)  # nothing may be found in the copy that was installed from
+    probe = subprocess.run([str(env / "bin" / "python"), "-c", PROBE], capture_output=True, text=True,
+                           cwd=base, timeout=120)
+    assert probe.returncode == 0, probe.stderr
+    return env / "share" / "oeg_ros", json.loads(probe.stdout)
+
+
+def test_installed_package_finds_the_rover_pair_config_and_schemas_in_its_share_folder(
+    installed: tuple[Path, dict[str, str]],
+) -> None:
+    share, found = installed
+    assert found == {"rovers": str(share / "data" / "rovers"), "config": str(share / "config"),
+                     "schemas": str(share / "msg_schemas")}
+
+
+def test_every_shipped_rover_file_is_installed_unchanged(installed: tuple[Path, dict[str, str]]) -> None:
+    share, _ = installed
+    shipped = sorted(p.name for p in (ROOT / "data" / "rovers").iterdir())
+    assert "SOURCES.md" in shipped and "oeg-robot-domain.pddl" in shipped
+    assert sorted(p.name for p in (share / "data" / "rovers").iterdir()) == shipped
+    for name in shipped:
+        assert (share / "data" / "rovers" / name).read_bytes() == (ROOT / "data" / "rovers" / name).read_bytes()
