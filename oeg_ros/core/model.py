@@ -116,9 +116,6 @@ class Model:
     def with_init(self, state: Iterable[Atom]) -> Model:
         return replace(self, init=frozenset(state))
 
-    def with_actions(self, actions: Sequence[ActionSchema]) -> Model:
-        return replace(self, actions=tuple(actions))
-
 
 def _ground(model: Model, step: Step) -> GroundAction:
     schema = model.action(step.action)
@@ -171,10 +168,6 @@ def validate(model: Model, plan: Sequence[Step], start: State | None = None) -> 
         state = ga.apply(state)
         cost += ga.cost
     return Validation(cost, None, frozenset(), model.goal <= state)
-
-
-def plan_cost(model: Model, plan: Sequence[Step]) -> int:
-    return sum(model.action(s.action).cost for s in plan)
 
 
 def check_steps(model: Model, plan: Sequence[Step]) -> None:

@@ -36,8 +36,6 @@ TOPICS: dict[str, str] = {
 }
 """Topic name -> schema name (msg_schemas/<schema>.json)."""
 
-STEP_STATUSES = ("PENDING", "EXECUTING", "SUCCEEDED", "FAILED", "CANCELLED")
-
 
 class OversizedMessage(MessageError):
     """A payload larger than :data:`MAX_BYTES`; counted apart from malformed ones."""

@@ -292,7 +292,3 @@ class Session:
             else:
                 self._log("warn", f"{what}: {c.key} is not a difference between the models; ignored")
         return out
-
-    def explained(self) -> int:
-        """Return how many explanations were given for the current plan (in this process)."""
-        return len(self.given)
