@@ -50,10 +50,12 @@ def test_installed_package_finds_the_rover_pair_config_and_schemas_in_its_share_
                      "schemas": str(share / "msg_schemas")}
 
 
-def test_every_shipped_rover_file_is_installed_unchanged(installed: tuple[Path, dict[str, str]]) -> None:
+@pytest.mark.parametrize("folder, pattern", [("data/rovers", "*"), ("msg_schemas", "*.json"), ("config", "*")])
+def test_every_shipped_data_file_is_installed_unchanged(installed: tuple[Path, dict[str, str]], folder: str,
+                                                        pattern: str) -> None:
     share, _ = installed
-    shipped = sorted(p.name for p in (ROOT / "data" / "rovers").iterdir())
-    assert "SOURCES.md" in shipped and "oeg-robot-domain.pddl" in shipped
-    assert sorted(p.name for p in (share / "data" / "rovers").iterdir()) == shipped
+    shipped = sorted(p.name for p in (ROOT / folder).glob(pattern))
+    assert shipped, f"nothing shipped in {folder}"
+    assert sorted(p.name for p in (share / folder).iterdir()) == shipped
     for name in shipped:
-        assert (share / "data" / "rovers" / name).read_bytes() == (ROOT / "data" / "rovers" / name).read_bytes()
+        assert (share / folder / name).read_bytes() == (ROOT / folder / name).read_bytes(), f"{folder}/{name}"

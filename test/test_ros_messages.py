@@ -42,11 +42,11 @@ def samples() -> dict[str, list[dict]]:
     }
 
 
-def test_every_topic_has_a_schema_file_that_is_installed() -> None:
+def test_every_topic_has_a_schema_file() -> None:
+    # test_install.py checks that a pip install carries these files along.
     assert set(messages.TOPICS.values()) == set(messages.SCHEMAS)
     for name in (*messages.SCHEMAS, "common"):
         assert (ROOT / "msg_schemas" / f"{name}.json").is_file()
-    assert "msg_schemas/*.json" in (ROOT / "setup.py").read_text()
 
 
 @pytest.mark.parametrize("schema", messages.SCHEMAS)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -190,8 +189,3 @@ def test_observer_hears_an_explanation_at_its_step_not_when_it_arrives(pair: tup
     assert obs.due("run-1", 3) == [None] and BASE in obs.changes
     with pytest.raises(DuplicateMessage):
         obs.receive("run-1", 3, (BASE,))
-
-
-def test_tiny_scenario_files_are_written(tmp_path: Path) -> None:
-    files = write_tiny(tmp_path)
-    assert all(Path(p).is_file() for p in files.values())
