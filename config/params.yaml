@@ -21,7 +21,7 @@ explainer:
   ros__parameters:
     human_problem: ""           # empty: the robot's problem
     strategy: oeg               # oeg, oeg-minimal, mce, mme or none
-    explicability: tie-robust   # tie-robust or plan (SEMANTICS.md)
+    explicability: tie-robust   # tie-robust or plan (docs/semantics.md)
     planner: symk
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic

@@ -7,7 +7,7 @@
   checks do not share the UP translation or the bounds with the code under test.
 * :class:`RecordingBackend`: wraps any backend and remembers every query, so
   each strategy run can assert that no (model, state) reached a planner twice.
-* :func:`check_result`: the properties of SEMANTICS.md, run on every strategy
+* :func:`check_result`: the properties of docs/semantics.md, run on every strategy
   result of the suite (online: necessary, sufficient, ⊆ Δ, direction, no
   repeats, oeg monotonic, minimality by brute force; mce/mme: their goal test
   and minimality by brute force).
@@ -300,7 +300,7 @@ def reference_backend(model: Model, state: State, timeout: float = 0.0) -> PlanR
 
 
 def explicable_by_definition(model: Model, plan: Sequence[Step], t: int) -> bool:
-    """SEMANTICS.md read literally, with the reference search and nothing of the Judge.
+    """docs/semantics.md read literally, with the reference search and nothing of the Judge.
 
     s_0 = I; s_j = a_j's effects applied to s_{j-1} (no precondition check);
     a_t (0-based here) is explicable iff its preconditions hold in s_t,
@@ -413,7 +413,7 @@ def parts_from_json(data: dict[str, Any]) -> tuple[tuple[Step, ...], list[tuple[
 
 
 # --------------------------------------------------------------------------
-# The properties of SEMANTICS.md.
+# The properties of docs/semantics.md.
 
 
 def subsets(pool: Iterable[Change], max_size: int | None = None) -> Iterator[frozenset[Change]]:
@@ -531,7 +531,7 @@ def check_up_front(robot: Model, human: Model, plan: Sequence[Step], parts: Part
 
 def check_result(robot: Model, human: Model, strategy: str, plan: Sequence[Step], parts: Parts,
                  oracle: Oracle | None = None, brute: bool = True, mode: Mode = Mode.TIE_ROBUST) -> None:
-    """Every property of SEMANTICS.md for one result; ``oracle`` defaults to a fresh reference oracle.
+    """Every property of docs/semantics.md for one result; ``oracle`` defaults to a fresh reference oracle.
 
     In mode ``plan`` the reference search stands in for "the planner", so
     use it there only where every optimal plan is unique.

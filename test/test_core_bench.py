@@ -20,7 +20,7 @@ def test_bench_runs_the_shipped_rover_pair_by_default(monkeypatch: pytest.Monkey
                  "--json", str(rows)])
     assert code == Exit.OK, capsys.readouterr().err
     (row,) = json.loads(rows.read_text())
-    # SEMANTICS.md: on the authors' pair one change (take_image needs calibration) explains p01.
+    # docs/semantics.md: on the authors' pair one change (take_image needs calibration) explains p01.
     assert (row["problem"], row["strategy"], row["status"], row["total"]) == ("p01", "oeg", "ok", 1)
     assert row["plan_length"] > 0 and row["planner_calls"] > 0
     assert "p01" in capsys.readouterr().out

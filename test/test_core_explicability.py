@@ -1,4 +1,4 @@
-"""Explicability of one step, tie-robust with the prefix forced (SEMANTICS.md), judged with the real planner."""
+"""Explicability of one step, tie-robust with the prefix forced (docs/semantics.md), judged with the real planner."""
 
 from __future__ import annotations
 

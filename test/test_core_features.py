@@ -1,4 +1,4 @@
-"""Γ(M), Δ, applying changes and the JSON form of a change (SEMANTICS.md, "Models and features")."""
+"""Γ(M), Δ, applying changes and the JSON form of a change (docs/semantics.md, "Models and features")."""
 
 from __future__ import annotations
 

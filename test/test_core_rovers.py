@@ -1,6 +1,6 @@
 """The authors' rover pair (oeg-robot-domain + human-domain-H) on p01 and p02, tie-robust.
 
-SEMANTICS.md: one change suffices for every strategy on each problem --
+docs/semantics.md: one change suffices for every strategy on each problem --
 "take_image needs (calibrated ?i ?r)" -- and the two delete effects of
 communicate_image_data that the action adds back are never worth saying.
 The pair is the one the repository ships in data/rovers.

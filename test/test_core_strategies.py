@@ -1,7 +1,7 @@
 """mce, mme, oeg and oeg-minimal on tiny scenarios whose answers are worked out by hand.
 
 Every result goes through ``solve`` (conftest.py), which runs the property
-checks of SEMANTICS.md on it (necessary, sufficient, ⊆ Δ, direction, no
+checks of docs/semantics.md on it (necessary, sufficient, ⊆ Δ, direction, no
 repeats, oeg monotonic, minimality by brute force) and asserts that no
 (model, state) reached the planner twice.
 """

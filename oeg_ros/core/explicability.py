@@ -1,4 +1,4 @@
-"""Explicability of one step of the robot's plan in a human model (SEMANTICS.md).
+"""Explicability of one step of the robot's plan in a human model (docs/semantics.md).
 
 A step is explicable when it starts *some* optimal continuation of what the
 human has seen (tie-robust, the default), or, in the paper-faithful ``plan``

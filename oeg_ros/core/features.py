@@ -1,4 +1,4 @@
-"""Features Γ(M), differences Δ and unit changes (SEMANTICS.md, "Models and features").
+"""Features Γ(M), differences Δ and unit changes (docs/semantics.md, "Models and features").
 
 A :class:`Change` is a frozen value: usable in sets, as a cache key, and
 round-tripped through the JSON form that travels on ``/explanation``.
@@ -68,7 +68,7 @@ class Change:
 
     @property
     def key(self) -> str:
-        """Sorted JSON text: the deterministic tie-breaker of SEMANTICS.md."""
+        """Sorted JSON text: the deterministic tie-breaker of docs/semantics.md."""
         return json.dumps(self.to_json(), sort_keys=True)
 
     @classmethod

@@ -135,7 +135,7 @@ def forced_states(model: Model, plan: Sequence[Step]) -> list[State]:
     """Return s_0..s_n: the plan's effects in ``model`` applied without checking preconditions.
 
     The human has *seen* the prefix happen, so its preconditions are not
-    checked (SEMANTICS.md, "prefix forced").
+    checked (docs/semantics.md, "prefix forced").
     """
     states = [model.init]
     for step in plan:

@@ -1,7 +1,7 @@
-"""Explanation strategies: mce, mme, oeg and oeg-minimal (SEMANTICS.md, "Strategies").
+"""Explanation strategies: mce, mme, oeg and oeg-minimal (docs/semantics.md, "Strategies").
 
 Search is by increasing size over the non-vacuous differences, in the
-deterministic tie order of SEMANTICS.md, so the first set that passes is the
+deterministic tie order of docs/semantics.md, so the first set that passes is the
 answer. Candidate checks go through one :class:`Judge`, so every h* the
 planner ever computed is reused across candidates.
 """
