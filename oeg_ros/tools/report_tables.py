@@ -118,7 +118,8 @@ def markdown(sections: Sequence[Section], meta: dict[str, object]) -> str:
         "",
         "Every strategy and mode of a problem explains the same robot plan (one optimal plan of M^R, computed once). "
         "*parts*: sub-explanations; *total*: features in all of them; *largest* / *mean*: sub-explanation size; "
-        "*calls*: real planner calls; *wall*: seconds. Mode `tie-robust` is the default (docs/semantics.md); mode `plan` "
+        "*calls*: real planner calls; *wall*: seconds. "
+        "Mode `tie-robust` is the default (docs/semantics.md); mode `plan` "
         f"compares with the one plan the planner returns ({meta.get('plan_planner', meta['planner'])}; "
         "another planner may break ties differently). Figure: [results.png](results.png); "
         "figures as CSV: [results.csv](results.csv); "
