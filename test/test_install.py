@@ -11,6 +11,7 @@ import json
 import shutil
 import subprocess
 import sys
+from importlib import metadata
 from pathlib import Path
 
 import pytest
@@ -26,15 +27,27 @@ print(json.dumps({"rovers": str(rovers_dir()), "config": str(demo_dir()),
 """
 
 
+def installed_here() -> list[str]:
+    """The files of the oeg_ros distribution installed in the environment running the tests."""
+    try:
+        return sorted(str(f) for f in metadata.distribution("oeg_ros").files or ())
+    except metadata.PackageNotFoundError:
+        return []
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, str]]:
+    before = installed_here()
     base = tmp_path_factory.mktemp("install")
     src, env = base / "src", base / "venv"
     shutil.copytree(ROOT, src, ignore=SKIP)
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env)], check=True, timeout=120)
-    pip = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--prefix", str(env), str(src)],
-                         capture_output=True, text=True, timeout=600)
+    # --python: pip installs into (and only looks at) the fresh environment;
+    # with --prefix it would also uninstall this environment's oeg_ros.
+    pip = subprocess.run([sys.executable, "-m", "pip", "--python", str(env / "bin" / "python"), "install", "-q",
+                          "--no-deps", str(src)], capture_output=True, text=True, timeout=600)
     assert pip.returncode == 0, pip.stderr[-2000:]
+    assert installed_here() == before, "installing elsewhere changed this environment's oeg_ros"
     shutil.rmtree(src)  # nothing may be found in the copy that was installed from
     probe = subprocess.run([str(env / "bin" / "python"), "-c", PROBE], capture_output=True, text=True,
                            cwd=base, timeout=120)
