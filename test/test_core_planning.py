@@ -18,7 +18,7 @@ from conftest import (
 )
 
 from oeg_ros import api
-from oeg_ros.core.errors import ModelError, PlannerError
+from oeg_ros.core.errors import Exit, PlannerError, UsageError, exit_code
 from oeg_ros.core.explicability import Judge
 from oeg_ros.core.features import apply_changes, delta
 from oeg_ros.core.model import Model, State, forced_states, validate
@@ -187,9 +187,10 @@ def test_bounds_and_shortcuts_never_change_an_answer(scenario: Any, name: str) -
     assert bounded.stats.bound_hits + bounded.stats.cache_hits > 0
 
 
-def test_unknown_planner_is_bad_input() -> None:
-    with pytest.raises(ModelError, match="unknown planner"):
+def test_unknown_planner_is_a_usage_error_with_exit_code_2() -> None:
+    with pytest.raises(UsageError, match="unknown planner 'lama'") as err:
         UPBackend("lama")
+    assert exit_code(err.value) is Exit.USAGE
 
 
 def test_repair_regrounds_a_step_whose_effects_do_not_depend_on_the_failing_argument() -> None:
