@@ -187,10 +187,10 @@ def test_bounds_and_shortcuts_never_change_an_answer(scenario: Any, name: str) -
     assert bounded.stats.bound_hits + bounded.stats.cache_hits > 0
 
 
-def test_unknown_planner_is_a_usage_error_with_its_exit_code() -> None:
-    with pytest.raises(UsageError, match="unknown planner 'lama'") as info:
+def test_unknown_planner_is_a_usage_error_with_exit_code_2() -> None:
+    with pytest.raises(UsageError, match="unknown planner 'lama'") as err:
         UPBackend("lama")
-    assert exit_code(info.value) is Exit.USAGE
+    assert exit_code(err.value) is Exit.USAGE
 
 
 def test_repair_regrounds_a_step_whose_effects_do_not_depend_on_the_failing_argument() -> None:
