@@ -210,3 +210,46 @@ def test_after_a_hard_call_the_winning_search_starts_alone_on_that_model() -> No
     assert direct._delays(key) == {"astar-lmcut-ss": 40.0, "sym-bd": 40.0, "sym-fw": 0.0}
     assert direct._delays(("other",)) == {"sym-fw": 2.0}
     assert direct.wins == {"sym-fw": 2}
+
+
+def test_searches_die_with_the_process_that_started_them(tmp_path: Path) -> None:
+    # A caller killed outright (no finally runs) must not leave searches behind.
+    import subprocess
+    import sys
+    import time
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    code = (
+        "import sys, threading; sys.path.insert(0, sys.argv[1]);"
+        "from test_core_direct import counter_model, _never;"
+        "from oeg_ros.planners.engines import DirectBackend;"
+        "m = counter_model(24);"
+        "threading.Thread(target=DirectBackend(_never), args=(m, m.init, 600)).start()"
+    )
+    env = {**os.environ, "TMPDIR": str(scratch)}
+    caller = subprocess.Popen([sys.executable, "-c", code, str(Path(__file__).parent)], env=env)
+
+    def searches() -> list[str]:
+        out = []
+        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+            try:
+                text = cmdline.read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            if str(scratch) in text and "downward" in text:
+                out.append(text)
+        return out
+
+    for _ in range(200):  # wait for the searches to run (bounded)
+        if searches():
+            break
+        time.sleep(0.05)
+    assert searches(), "the searches never started"
+    caller.kill()
+    caller.wait()
+    for _ in range(100):
+        if not searches():
+            break
+        time.sleep(0.05)
+    assert searches() == []

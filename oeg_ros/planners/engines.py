@@ -19,15 +19,18 @@ configuration is optimal, so whichever wins, the cost is h*.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import importlib.util
 import os
+import resource
 import signal
 import subprocess
 import sys
 import tempfile
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -83,10 +86,43 @@ def _kill(proc: subprocess.Popen[bytes]) -> None:
     proc.wait()
 
 
-def _start(cmd: list[str], stdin: Path | None, cwd: str, env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
+_PR_SET_PDEATHSIG = 1
+
+
+@functools.cache
+def _prctl() -> Callable[..., int] | None:
+    # Loaded in the parent: a forked child of a threaded process must not load libraries.
+    try:
+        return ctypes.CDLL(None, use_errno=True).prctl  # type: ignore[no-any-return]
+    except (OSError, AttributeError):
+        return None
+
+
+def _child_limits(cpu_s: int) -> Callable[[], None]:
+    """Bound a search process even if this process dies without killing it.
+
+    The searches run in their own process groups (so that a kill reaches
+    their children, and a Ctrl-C meant for the caller does not), which also
+    means nobody else stops them: the kernel kills each with SIGKILL when
+    this process dies (Linux), and a CPU limit a little above the call's
+    timeout ends it in any case.
+    """
+    prctl = _prctl()
+
+    def apply() -> None:
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu_s, cpu_s + 1))
+        if prctl is not None:
+            prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+    return apply
+
+
+def _start(cmd: list[str], stdin: Path | None, cwd: str, cpu_s: int,
+           env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
     with open(stdin if stdin else os.devnull, "rb") as fh:
         return subprocess.Popen(cmd, stdin=fh, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=cwd, env=env,
-                                start_new_session=True)  # its own process group, killed as one
+                                start_new_session=True,  # its own process group, killed as one
+                                preexec_fn=_child_limits(cpu_s))
 
 
 def run_portfolio(
@@ -110,6 +146,7 @@ def run_portfolio(
     """
     t0 = time.monotonic()
     deadline = t0 + max(0.0, timeout)
+    cpu_limit = int(min(max(timeout, 0.0), 10**7)) + 10
     delays = delays or {}
     with tempfile.TemporaryDirectory(prefix="oeg-sas-") as tmp:
         work = Path(tmp)
@@ -135,7 +172,7 @@ def run_portfolio(
                 now = time.monotonic()
                 if step is None and chain:
                     cmd, stdin, env_ = chain.pop(0)
-                    step = _start(cmd, stdin, tmp, env_)
+                    step = _start(cmd, stdin, tmp, cpu_limit, env_)
                 if step is not None and (code := step.poll()) is not None:
                     step = None
                     if code != 0:
@@ -152,7 +189,7 @@ def run_portfolio(
                         procs[s.name] = _start(
                             [str(bin_dir / "downward"), "--internal-plan-file", str(work / f"plan.{s.name}"),
                              "--search", s.config],
-                            work / ("output.sas" if s.translated else "direct.sas"), tmp)
+                            work / ("output.sas" if s.translated else "direct.sas"), tmp, cpu_limit)
                 for name, proc in list(procs.items()):
                     code = proc.poll()
                     if code is None:
