@@ -125,7 +125,7 @@ def result_json(result: Result, narrator: Narrator, oracle: Oracle, wall_s: floa
             {
                 "step": part.step,
                 "features": [c.to_json() for c in part.changes],
-                "text": narrator.sentence(part.changes, plan[part.step] if part.step < len(plan) else None),
+                "text": narrator.sentence(part.changes, plan[part.step] if part.step < len(plan) else None, plan),
             }
             for part in result.parts
         ],

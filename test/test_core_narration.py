@@ -46,7 +46,7 @@ predicates:
 
 def test_generic_sentence_binds_the_lifted_atom_to_the_step_s_arguments() -> None:
     text = Narrator(MODEL).sentence([CALIBRATED], SHOT)
-    assert text.startswith("Before I take image (rover0, waypoint0, objective1, camera0, high_res)")
+    assert text.startswith("Before I take image rover0, waypoint0, objective1, camera0 and high_res")
     assert "calibrated(camera0, rover0)" in text
     assert "?" not in text
 
@@ -63,7 +63,7 @@ def test_yaml_phrase_file_words_the_action_and_the_predicate(tmp_path: Path) -> 
 def test_change_to_another_action_never_shows_a_variable() -> None:
     # Explained before driving: the camera is not among navigate's objects.
     text = Narrator(MODEL).sentence([CALIBRATED], DRIVE)
-    assert text.startswith("Before I navigate (rover0, waypoint1, waypoint0)")
+    assert text.startswith("Before I navigate rover0, waypoint1 and waypoint0")
     assert "take image" in text
     assert "a camera" in text and "camera0" not in text
     assert "?" not in text
@@ -99,7 +99,7 @@ def test_every_kind_of_change_reads_with_the_step_s_objects(kind: Kind, atom: tu
     c = Change(Feature(kind, action, atom, value), change)
     text = Narrator(MODEL).sentence([c], SHOT)
     lead, clause = text.split(": ", 1)
-    assert lead == "Before I take image (rover0, waypoint0, objective1, camera0, high_res)"
+    assert lead == "Before I take image rover0, waypoint0, objective1, camera0 and high_res"
     assert reads in clause
     assert "?" not in clause
     other = Change(Feature(kind, action, atom, value), "remove" if change == "add" else "add")
@@ -123,3 +123,37 @@ def test_missing_phrase_file_is_bad_input_naming_the_file(tmp_path: Path) -> Non
     with pytest.raises(ModelError, match="cannot read") as info:
         Phrases.load(tmp_path / "absent.yaml")
     assert "absent.yaml" in str(info.value)
+
+
+GO = ActionSchema("go", (("?from", "object"), ("?to", "object")),
+                  pre=frozenset({("place", "?from"), ("place", "?to"), ("road", "?from", "?to"), ("here", "?from")}),
+                  add=frozenset({("here", "?to")}), delete=frozenset({("here", "?from")}))
+UNTYPED = Model(
+    domain="roads", problem="p", types=(("object", None),),
+    predicates=(("place", ("object",)), ("road", ("object", "object")), ("here", ("object",))),
+    objects=(("a", "object"), ("b", "object")), actions=(GO,), init=frozenset({("here", "a")}),
+    goal=frozenset({("here", "b")}),
+)
+
+
+def test_untyped_parameters_read_as_their_typing_predicate_and_are_told_apart() -> None:
+    n = Narrator(UNTYPED)
+    assert (n.noun("go", "?from"), n.noun("go", "?to")) == ("place", "other place")
+    road = Change(Feature(Kind.PRECONDITION, "go", ("road", "?from", "?to")), "add")
+    text = n.sentence([road], None)
+    assert "I can only go from a place to another place when road(the place, the other place)" in text
+
+
+def test_step_is_named_with_the_prepositions_of_its_parameter_names() -> None:
+    here = Change(Feature(Kind.PRECONDITION, "go", ("here", "?from")), "add")
+    assert Narrator(UNTYPED).sentence([here], Step("go", ("a", "b"))).startswith(
+        "Before I go from a to b: I can only do this when a is here")
+
+
+def test_phrase_file_still_overrides_another_action_bound_by_the_plan(tmp_path: Path) -> None:
+    path = tmp_path / "phrases.yaml"
+    path.write_text(PHRASES)
+    plan = [DRIVE, SHOT]
+    text = Narrator(MODEL, Phrases.load(path)).sentence([CALIBRATED], DRIVE, plan)
+    # Every take_image of the plan uses camera0, so the phrase names it.
+    assert "I can only take the image of a" in text and "with camera0 when camera0 is calibrated for rover0" in text

@@ -1,17 +1,26 @@
-"""Plain-English sentences for sub-explanations.
+"""Plain-English sentences for sub-explanations, for any domain.
 
-A generic template works for any domain. A YAML phrase file can make it
-read naturally::
+The generic narrator needs no phrase file: it words action and predicate
+names ("at-robby" reads "at robby"), names the step it precedes with its
+objects ("Before I move from rooma to roomb": parameters named after a
+preposition keep it), and reads every lifted parameter as a noun taken from
+the domain: the parameter's type, else (untyped domains) the static unary
+precondition that types it (``(gripper ?g)``: "a gripper"), else its own
+name. A parameter of another action than the step's is bound to an object
+when that is unambiguous -- every step of that action in the robot's plan
+uses the same object there, or (typed domains) the step has exactly one
+object of that type -- and otherwise reads "a gripper", then "the gripper".
+
+A YAML phrase file overrides the wording per action and per predicate::
 
     actions:
       take_image: "take the image of {?o} with {?i}"
     predicates:
       calibrated: "{0} is calibrated for {1}"
 
-Action phrases name the action's own parameters (``{?o}``); predicate
-phrases take the atom's arguments by position (``{0}``). Arguments of the
-action the explanation precedes are bound to the objects it is executed
-with; others read as "a <type>".
+Action phrases complete "Before I ..." and name the action's own parameters
+(``{?o}``); predicate phrases are statements that take the atom's arguments
+by position (``{0}``). Unbound slots read as "a <noun>".
 """
 
 from __future__ import annotations
@@ -20,6 +29,7 @@ import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 from oeg_ros.core.errors import ModelError
@@ -27,6 +37,8 @@ from oeg_ros.core.features import Change, Kind
 from oeg_ros.core.model import Atom, Model, Step
 
 _SLOT = re.compile(r"\{(\?[\w-]+|\d+)\}")
+_ORDINAL = {1: "other", 2: "third", 3: "further"}
+_PREPOSITIONS = frozenset({"from", "to", "into", "onto", "on", "in", "at", "with", "via", "off", "through", "toward"})
 
 
 @dataclass(frozen=True)
@@ -59,6 +71,28 @@ class Phrases:
         )
 
 
+def words(name: str) -> str:
+    """Return a PDDL name as words: ``at-robby`` -> ``at robby``."""
+    return " ".join(t for t in re.split(r"[-_\s]+", name.lstrip("?")) if t)
+
+
+def _a(noun: str) -> str:
+    if noun.startswith("other "):
+        return "an" + noun
+    return ("an " if noun[:1] in "aeiou" else "a ") + noun
+
+
+def _listing(items: Sequence[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def _preposition(param: str) -> str | None:
+    """Return the preposition a parameter is named after (``?loc-from``: "from"), if any."""
+    tokens = words(param).split()
+    found = [t for t in tokens if t in _PREPOSITIONS]
+    return found[-1] if found else None
+
+
 class Narrator:
     """Turn changes into a sentence said just before a given plan step."""
 
@@ -66,66 +100,130 @@ class Narrator:
         self.model = model
         self.phrases = phrases or Phrases()
 
-    def sentence(self, changes: Sequence[Change], step: Step | None) -> str:
+    # -- what the domain says about its parameters ---------------------------------
+    @cached_property
+    def _static_unary(self) -> frozenset[str]:
+        changed = {at[0] for a in self.model.actions for at in a.add | a.delete}
+        return frozenset(p for p, sig in self.model.predicates if len(sig) == 1 and p not in changed)
+
+    @cached_property
+    def _nouns(self) -> dict[tuple[str, str], str]:
+        """(action, ?param) -> the noun it reads as; unique within the action."""
+        out: dict[tuple[str, str], str] = {}
+        for a in self.model.actions:
+            for param, typ in a.params:
+                out[(a.name, param)] = self._noun(a.name, param, typ)
+            seen: dict[str, list[str]] = {}
+            for param, _ in a.params:
+                seen.setdefault(out[(a.name, param)], []).append(param)
+            for noun, params in seen.items():
+                # Two locations of one action: "a location" and "another location".
+                for i, param in enumerate(params[1:], 1):
+                    out[(a.name, param)] = f"{_ORDINAL[min(i, 3)]} {noun}"
+        return out
+
+    def _noun(self, action: str, param: str, typ: str) -> str:
+        if typ and typ != "object":
+            return words(typ)
+        typing = sorted(at[0] for at in self.model.action(action).pre
+                        if len(at) == 2 and at[1] == param and at[0] in self._static_unary)
+        if typing:
+            return words(typing[0])
+        name = " ".join(t for t in words(param).split() if t not in _PREPOSITIONS) or words(param)
+        return name if len(name) >= 3 else f"thing {name}"
+
+    def noun(self, action: str, param: str) -> str:
+        return self._nouns.get((action, param), words(param))
+
+    # -- sentences -----------------------------------------------------------------
+    def sentence(self, changes: Sequence[Change], step: Step | None, plan: Sequence[Step] = ()) -> str:
         """Return one sentence: the step it precedes, then each change bound to that step.
 
-        Conditions are said before effects ("I can only ... when ...; after
-        I ..., ..."), which reads as cause and consequence; the set itself is
-        unchanged.
+        ``plan`` is the robot's whole plan (prefix included): parameters of
+        other actions are bound to the objects its steps of that action use,
+        where they all agree. Conditions are said before effects ("I can
+        only ... when ...; after I ..., ..."), which reads as cause and
+        consequence; the set itself is unchanged.
         """
         if step is None:
             lead = "Before I report that I am done"
         else:
             lead = f"Before I {self.action_phrase(step)}"
         ordered = sorted(changes, key=lambda c: (_ORDER[c.feature.kind], c.key))
-        clauses = [self.clause(c, step) for c in ordered]
+        clauses = [self.clause(c, step, plan) for c in ordered]
         return f"{lead}: " + "; ".join(clauses) + "."
 
     def action_phrase(self, step: Step) -> str:
+        """Name a ground step in words: its phrase, or "move from rooma to roomb"."""
         schema = self.model.action(step.action)
         binding = {p: a for (p, _), a in zip(schema.params, step.args)}
         template = self.phrases.actions.get(step.action)
-        if template is None:
-            return f"{step.action.replace('_', ' ')} ({', '.join(step.args)})" if step.args else step.action
-        return _SLOT.sub(lambda m: binding.get(m.group(1), m.group(1)), template)
+        if template is not None:
+            return _SLOT.sub(lambda m: binding.get(m.group(1), m.group(1)), template)
+        direct, placed = [], []
+        for param, _ in schema.params:
+            prep = _preposition(param)
+            (placed.append(f"{prep} {binding[param]}") if prep else direct.append(binding[param]))
+        return " ".join([words(step.action), *([_listing(direct)] if direct else []), *placed])
 
-    def action_ref(self, action: str, step: Step | None, atom: Atom | None = None) -> str:
-        """Name another action than the step's: its phrase, binding only the objects the atom is about."""
+    def action_ref(self, action: str, step: Step | None, atom: Atom | None = None, plan: Sequence[Step] = ()) -> str:
+        """Name another action than the step's, with the objects (or nouns) the atom is about."""
+        schema = self.model.action(action)
+        binding = self._binding(action, step, plan)
+        about = [p for p, _ in schema.params if atom and p in atom[1:]]
+
+        def np(param: str) -> str:
+            return binding.get(param) or _a(self.noun(action, param))
+
         template = self.phrases.actions.get(action)
-        if template is None:
-            return action.replace("_", " ")
-        schema = self.model.action(action)
-        about = set(atom[1:]) if atom else set()
-        binding = {p: a for p, a in self._binding(action, step).items() if p in about}
-        types = dict(schema.params)
-        return _SLOT.sub(lambda m: binding.get(m.group(1), _a(types.get(m.group(1), "thing"))), template)
+        if template is not None:
+            keep = {p: binding[p] for p in about if p in binding}
+            return _SLOT.sub(lambda m: keep.get(m.group(1)) or _a(self.noun(action, m.group(1))), template)
+        if not about:
+            return words(action)
+        direct = [np(p) for p in about if not _preposition(p)]
+        placed = [f"{_preposition(p)} {np(p)}" for p in about if _preposition(p)]
+        return " ".join([words(action), *([f"with {_listing(direct)}"] if direct else []), *placed])
 
-    def _binding(self, action: str, step: Step | None) -> dict[str, str]:
+    def _binding(self, action: str, step: Step | None, plan: Sequence[Step] = ()) -> dict[str, str]:
         schema = self.model.action(action)
-        if step is None:
-            return {}
-        if step.action == action:
+        if step is not None and step.action == action:
             return {p: a for (p, _), a in zip(schema.params, step.args)}
-        # Another action's parameter reads as the step's object of the same
-        # type when there is exactly one ("calibrated(camera0, rover0)").
-        own = self.model.action(step.action).params
+        out: dict[str, str] = {}
+        uses = [s for s in plan if s.action == action and len(s.args) == len(schema.params)]
+        for j, (param, _) in enumerate(schema.params):
+            objs = {s.args[j] for s in uses}
+            if len(objs) == 1:
+                out[param] = next(iter(objs))
+        if step is None or uses:
+            return out
+        # The plan never runs the action: a typed parameter reads as the step's
+        # object of its type when there is exactly one ("calibrated(camera0, rover0)").
         by_type: dict[str, set[str]] = {}
-        for (_, t), a in zip(own, step.args):
+        for (_, t), a in zip(self.model.action(step.action).params, step.args):
             by_type.setdefault(t, set()).add(a)
-        return {p: next(iter(by_type[t])) for p, t in schema.params if len(by_type.get(t, ())) == 1}
+        for p, t in schema.params:
+            if t != "object" and len(by_type.get(t, ())) == 1:
+                out[p] = next(iter(by_type[t]))
+        return out
 
-    def _bind(self, atom: Atom, action: str | None, step: Step | None) -> list[str]:
+    def _bind(self, atom: Atom, action: str | None, step: Step | None, plan: Sequence[Step]) -> list[str]:
         if action is None:
             return list(atom[1:])
-        types = dict(self.model.action(action).params)
-        binding = self._binding(action, step)
-        return [binding.get(x, _a(types.get(x, "thing")) if x.startswith("?") else x) for x in atom[1:]]
+        binding = self._binding(action, step, plan)
+        return [binding.get(x) or f"the {self.noun(action, x)}" if x.startswith("?") else x for x in atom[1:]]
 
-    def statement(self, atom: Atom, action: str | None, step: Step | None) -> str:
-        args = self._bind(atom, action, step)
+    def statement(self, atom: Atom, action: str | None, step: Step | None, plan: Sequence[Step] = ()) -> str:
+        """Say that ``atom`` holds: its phrase, else "left is free", "rooma is a room", "at(r, w)"."""
+        args = self._bind(atom, action, step, plan)
         template = self.phrases.predicates.get(atom[0])
+        pred = words(atom[0])
         if template is None:
-            return f"{atom[0].replace('_', ' ')}({', '.join(args)})" if args else atom[0].replace("_", " ")
+            if not args:
+                return f"{pred} holds"
+            if len(args) == 1:
+                return f"{args[0]} is {_a(pred) if atom[0] in self._static_unary else pred}"
+            return f"{pred}({', '.join(args)})"
 
         def fill(m: re.Match[str]) -> str:
             slot = m.group(1)
@@ -133,14 +231,14 @@ class Narrator:
 
         return _SLOT.sub(fill, template)
 
-    def clause(self, change: Change, step: Step | None) -> str:
+    def clause(self, change: Change, step: Step | None, plan: Sequence[Step] = ()) -> str:
         f, adding = change.feature, change.change == "add"
         own = step is not None and f.action == step.action
-        act = "do this" if own else self.action_ref(f.action or "", step, f.atom)
+        act = "do this" if own or f.action is None else self.action_ref(f.action, step, f.atom, plan)
         if f.kind is Kind.COST:
             return f"to {act} costs {f.value}" if adding else f"to {act} does not cost {f.value}"
         assert f.atom is not None
-        stmt = self.statement(f.atom, f.action, step)
+        stmt = self.statement(f.atom, f.action, step, plan)
         if f.kind is Kind.PRECONDITION:
             return f"I can only {act} when {stmt}" if adding else f"I can {act} even when it is not true that {stmt}"
         if f.kind is Kind.NEGATIVE_PRECONDITION:
@@ -164,7 +262,3 @@ _ORDER = {
     Kind.DELETE_EFFECT: 5,
     Kind.COST: 6,
 }
-
-
-def _a(noun: str) -> str:
-    return ("an " if noun[:1] in "aeiou" else "a ") + noun

@@ -256,7 +256,7 @@ class Session:
         self.cleared.add(index)
         if not changes:
             return Clearance(plan_id, index, None, message, self.earlier.get(index, ()))
-        sentence = self.narrator.sentence(changes, step)
+        sentence = self.narrator.sentence(changes, step, self.prefix + self.steps)
         expl = Explanation(plan_id, index, step, tuple(changes), sentence, self.strategy, minimal)
         self.known.update(changes)
         self.given[index] = expl
