@@ -39,6 +39,7 @@ def samples() -> dict[str, list[dict]]:
              "surprises": 0, "surprised_at": [], "plans": 1},
         ],
         "human_model_update": [{"plan_id": "a1b2c3d4-1", "changes": [CHANGE], "source": "briefing"}],
+        "human_question": [{"plan_id": "a1b2c3d4-1", "step": 3}],
     }
 
 

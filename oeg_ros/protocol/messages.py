@@ -24,7 +24,8 @@ from oeg_ros.resources import find_share, share_candidates
 MAX_BYTES = 256 * 1024
 """Largest payload accepted or sent, in UTF-8 bytes: bounds the work a bad publisher can cause."""
 
-SCHEMAS = ("plan", "plan_step", "explanation", "explainer_status", "human_feedback", "human_model_update")
+SCHEMAS = ("plan", "plan_step", "explanation", "explainer_status", "human_feedback", "human_model_update",
+           "human_question")
 
 TOPICS: dict[str, str] = {
     "/plan": "plan",
@@ -33,6 +34,7 @@ TOPICS: dict[str, str] = {
     "/explainer/status": "explainer_status",
     "/human/feedback": "human_feedback",
     "/human_model/update": "human_model_update",
+    "/human/question": "human_question",
 }
 """Topic name -> schema name (msg_schemas/<schema>.json)."""
 
@@ -49,6 +51,11 @@ class StaleMessage(MessageError):
 
 class DuplicateMessage(MessageError):
     """A well-formed message that repeats one already handled."""
+
+
+def is_answer(payload: Mapping[str, Any]) -> bool:
+    """Tell an answer to a "Why?" question from a sub-explanation (both travel on /explanation)."""
+    return payload.get("kind") == "answer"
 
 
 def schema_dir() -> Path:

@@ -48,6 +48,7 @@ QOS: dict[str, QoSProfile] = {
     "/explainer/status": EVENTS,
     "/human/feedback": EVENTS,
     "/human_model/update": LATCHED_LOG,
+    "/human/question": EVENTS,
 }
 COUNTERS = ("invalid", "oversized", "stale", "duplicate", "timeouts")
 

@@ -96,6 +96,8 @@ class RoverExecutor(JsonNode):
         raise messages.StaleMessage(f"clearance for step {key[1]}, which is not the step waiting")
 
     def on_explanation(self, payload: dict[str, Any]) -> None:
+        if messages.is_answer(payload):
+            return  # an answer to a "Why?" question: nothing was explained to run a step
         if payload["plan_id"].startswith(self.run_id + "-"):
             self._receipt(payload["plan_id"], payload["step"]["index"], payload["changes"])
 

@@ -19,7 +19,7 @@ from oeg_ros.core.explicability import MODES
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
-from oeg_ros.protocol import messages
+from oeg_ros.protocol import answers, messages
 from oeg_ros.protocol.session import NODE_STRATEGIES, Session
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
@@ -58,6 +58,7 @@ class Explainer(JsonNode):
         self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
         self.json_subscription("/plan_step", self.on_step)
         self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+        self.json_subscription("/human/question", lambda p: self.worker.put("/human/question", self._question, p))
 
     def close(self) -> None:
         self.worker.stop()
@@ -109,6 +110,11 @@ class Explainer(JsonNode):
             self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
             self.diag.count("fallbacks")
             self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
+
+    def _question(self, payload: dict[str, Any]) -> None:
+        """Answer "Why?" on /explanation (kind answer): from what is known, with no planner call."""
+        self.pub_explanation(answers.answer(self.session, payload["plan_id"], payload["step"]).payload())
+        self.diag.count("answers")
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))

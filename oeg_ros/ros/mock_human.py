@@ -76,6 +76,9 @@ class MockHuman(JsonNode):
         self._plans[plan_id] = payload
 
     def _explanation(self, payload: dict[str, Any]) -> None:
+        if messages.is_answer(payload):
+            self.say(f"  ?? {payload['sentence']}")  # an answer to a "Why?": it teaches nothing new
+            return
         changes = messages.changes_from_json(payload["changes"])
         self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload)
 

@@ -1,0 +1,69 @@
+"""Answers to "Why?" questions, from the explainer's session (no ROS; a search planner stands in)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from test_ros_session import BASE, PLAN, pair, session  # noqa: F401 - pair is a fixture
+
+from oeg_ros.protocol import messages
+from oeg_ros.protocol.answers import About, answer
+
+
+def test_past_step_answer_gives_the_changes_that_made_it_explicable(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    for k in range(5):
+        s.clear("run-1", k)
+    a = answer(s, "run-1", 3)
+    assert a.about is About.EXPLAINED and a.changes == (BASE,)
+    assert a.sentence.startswith("Why move from") or a.sentence.startswith("Why move rover0")
+    assert "base" in a.sentence
+    payload = a.payload()
+    messages.validate("explanation", payload)
+    assert messages.is_answer(payload) and payload["step"]["index"] == 3
+
+
+def test_step_that_needed_nothing_is_what_the_human_would_do_too(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    for k in range(3):
+        s.clear("run-1", k)
+    a = answer(s, "run-1", 1)
+    assert a.about is About.EXPECTED and a.changes == ()
+    assert "what you would have done too" in a.sentence
+
+
+def test_future_step_answer_says_what_will_be_said_then(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    s.clear("run-1", 0)
+    ahead = answer(s, "run-1", 3)
+    assert ahead.about is About.TO_EXPLAIN and ahead.changes == (BASE,)
+    assert "Just before it I will tell you" in ahead.sentence
+    calm = answer(s, "run-1", 2)
+    assert calm.about is About.NOT_EXPLAINED and "no explanation" in calm.sentence
+    # Asking changes nothing: step 3 is still explained when it comes, with the same changes.
+    assert s.clear("run-1", 1).explanation is None and s.clear("run-1", 2).explanation is None
+    later = s.clear("run-1", 3).explanation
+    assert later is not None and later.changes == ahead.changes
+
+
+def test_question_about_an_unknown_plan_or_step_is_refused(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    with pytest.raises(messages.StaleMessage):
+        answer(s, "run-0", 1)
+    with pytest.raises(messages.MessageError, match="beyond the end"):
+        answer(s, "run-1", 99)
+
+
+def test_answer_payload_is_not_mistaken_for_an_explanation() -> None:
+    with pytest.raises(messages.MessageError):
+        messages.validate("explanation", {"kind": "answer", "plan_id": "r-1", "step": {"index": 0, "action": None,
+                                          "args": []}, "changes": [], "sentence": "x", "strategy": "oeg",
+                                          "minimal": True})
+    messages.validate("human_question", {"plan_id": "r-1", "step": 2})
+    with pytest.raises(messages.MessageError):
+        messages.validate("human_question", {"plan_id": "r-1", "step": -1})
