@@ -13,6 +13,9 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-jsonschema</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-aiohttp</exec_depend>
+  <!-- display speak:=true: espeak-ng -->
+  <exec_depend>espeak-ng</exec_depend>
   <!-- unified-planning, up-fast-downward and up-symk come from PyPI (see requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -15,8 +15,12 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
+        ("share/" + package_name + "/display_assets", glob("oeg_ros/protocol/display_assets/*")),
     ],
-    install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML"],
+    # The display's page, script and style ship inside the package: nothing is loaded from the internet.
+    package_data={"oeg_ros.protocol": ["display_assets/*"]},
+    install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML",
+                      "aiohttp"],
     extras_require={"report": ["matplotlib"]},
     zip_safe=True,
     maintainer="oeg_ros developers",
@@ -31,6 +35,7 @@ setup(
             "rover_executor = oeg_ros.ros.executor:main",
             "explainer = oeg_ros.ros.explainer:main",
             "mock_human = oeg_ros.ros.mock_human:main",
+            "display = oeg_ros.ros.display:main",
         ],
     },
 )

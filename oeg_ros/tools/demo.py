@@ -28,7 +28,7 @@ from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.resources import demo_dir
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
-NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
+NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human", "display": "display"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -1,0 +1,134 @@
+// The live display: one WebSocket, a snapshot on connect, then events (see oeg_ros/protocol/display_state.py).
+"use strict";
+const state = { planId: null, steps: [], status: {}, verdicts: {}, explained: {} };
+// Everything the page did, in order: the browser test reads it (window.oegLog).
+window.oegLog = [];
+let socket = null;
+
+function el(tag, cls, text) {
+  const e = document.createElement(tag);
+  if (cls) e.className = cls;
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+function stepText(s) {
+  return s.action === null ? "(done)" : "(" + [s.action].concat(s.args).join(" ") + ")";
+}
+
+// The timeline is built once per plan; later events only update a step's marks, so a
+// "Why?" button is never replaced under the pointer.
+function buildTimeline() {
+  const ol = document.getElementById("timeline");
+  ol.replaceChildren();
+  document.getElementById("plan-id").textContent = state.planId ? state.planId : "";
+  for (const s of state.steps) {
+    const li = el("li");
+    li.id = "step-" + s.index;
+    li.dataset.index = s.index;
+    const why = el("button", "why", "Why?");
+    why.addEventListener("click", () => ask(s.index));
+    li.append(el("span", "num", String(s.index)), el("span", "text", stepText(s)), el("span", "marks"), why);
+    ol.append(li);
+    updateStep(s.index);
+  }
+}
+
+function updateStep(index) {
+  const li = document.getElementById("step-" + index);
+  if (!li) return;
+  const st = state.status[index];
+  li.classList.toggle("running", st === "EXECUTING");
+  li.classList.toggle("done", st === "SUCCEEDED");
+  li.classList.toggle("failed", st === "FAILED");
+  li.classList.toggle("explained", Boolean(state.explained[index]));
+  const marks = li.querySelector(".marks");
+  marks.replaceChildren();
+  if (state.explained[index]) marks.append(el("span", "badge expl", "explained"));
+  if (st) marks.append(el("span", "badge status", st.toLowerCase()));
+  const v = state.verdicts[index];
+  if (v === true) marks.append(el("span", "verdict ok", "as expected"));
+  if (v === false) marks.append(el("span", "verdict surprise", "surprise"));
+  if (st === "EXECUTING") li.scrollIntoView({ block: "nearest" });
+}
+
+function addHistory(ev) {
+  const ol = document.getElementById("history");
+  let li;
+  if (ev.type === "explanation") li = el("li", "explanation-entry", "step " + ev.index + ": " + ev.sentence);
+  else if (ev.type === "answer") li = el("li", "answer-entry", "Why? step " + ev.index + ": " + ev.sentence);
+  else if (ev.type === "verdict" && ev.explicable === false) li = el("li", "surprise", "step " + ev.index + " surprised the human");
+  if (li) ol.prepend(li);
+}
+
+function handle(ev) {
+  window.oegLog.push({ type: ev.type, index: ev.index, status: ev.status, t: performance.now() });
+  switch (ev.type) {
+    case "snapshot":
+      state.planId = ev.plan_id; state.steps = ev.steps || []; state.explained = {};
+      state.status = {}; for (const k in ev.status) state.status[+k] = ev.status[k];
+      state.verdicts = {}; for (const k in ev.verdicts) state.verdicts[+k] = ev.verdicts[k];
+      document.getElementById("history").replaceChildren();
+      for (const h of ev.history) {
+        if (h.type === "explanation" && h.plan_id === state.planId) state.explained[h.index] = h.sentence;
+        if (h.type === "explanation") document.getElementById("current").textContent = h.sentence;
+        addHistory(h);
+      }
+      if (ev.summary) showSummary(ev.summary);
+      break;
+    case "plan":
+      state.planId = ev.plan_id; state.steps = ev.steps; state.status = {}; state.verdicts = {}; state.explained = {};
+      break;
+    case "explanation":
+      if (ev.plan_id === state.planId) state.explained[ev.index] = ev.sentence;
+      document.getElementById("current").textContent = ev.sentence;
+      addHistory(ev);
+      break;
+    case "answer": {
+      const a = document.getElementById("answer");
+      a.hidden = false; a.textContent = ev.sentence; a.dataset.index = ev.index;
+      addHistory(ev);
+      break;
+    }
+    case "step":
+      if (ev.plan_id === state.planId) state.status[ev.index] = ev.status;
+      break;
+    case "verdict":
+      if (ev.plan_id === state.planId) state.verdicts[ev.index] = ev.explicable;
+      addHistory(ev);
+      break;
+    case "summary":
+      showSummary(ev.summary);
+      break;
+    case "error":
+      console.warn("display:", ev.message);
+      break;
+  }
+  if (ev.type === "snapshot" || ev.type === "plan") buildTimeline();
+  else if (ev.index !== undefined) updateStep(ev.index);
+}
+
+function showSummary(s) {
+  let text = "Finished: " + s.steps + " steps, " + s.explanations + " explanations, " + s.surprises + " surprises";
+  if (s.predicted_share !== undefined && s.predicted_share !== null) {
+    text += ", predicted share " + Number(s.predicted_share).toFixed(3);
+  }
+  document.getElementById("summary").textContent = text + ".";
+}
+
+function ask(index) {
+  window.oegLog.push({ type: "ask", index: index, status: socket ? socket.readyState : null, t: performance.now() });
+  if (socket && socket.readyState === WebSocket.OPEN && state.planId) {
+    socket.send(JSON.stringify({ type: "question", plan_id: state.planId, step: index }));
+  }
+}
+
+function connect() {
+  const conn = document.getElementById("connection");
+  socket = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+  socket.onopen = () => { conn.textContent = "live"; conn.className = "on"; };
+  socket.onmessage = (m) => handle(JSON.parse(m.data));
+  socket.onclose = () => { conn.textContent = "reconnecting…"; conn.className = "off"; setTimeout(connect, 1000); };
+}
+
+connect();

@@ -1,0 +1,154 @@
+"""The live display's web server: a page, its assets and one WebSocket, with aiohttp (no ROS).
+
+The server runs its own asyncio loop on a thread of its own, so the ROS
+node that feeds it never blocks on a browser and a slow browser never
+blocks ROS. Every asset is a file of the package (``display_assets/``):
+the page loads nothing from the internet.
+
+WebSocket ``/ws``: the server sends a ``snapshot`` on connect, then every
+event of :class:`oeg_ros.protocol.display_state.DisplayState`; the page sends
+``{"type": "question", "plan_id": ..., "step": n}`` when "Why?" is clicked,
+which is checked against ``human_question.json`` and handed to
+``on_question`` (the node publishes it on ``/human/question``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from aiohttp import WSMsgType, web
+
+from oeg_ros.core.errors import UsageError
+from oeg_ros.protocol import messages
+
+ASSETS = Path(__file__).resolve().parent / "display_assets"
+MAX_CLIENTS = 32  # browsers at once: bounds the memory a forgotten tab can hold
+MAX_QUEUED = 1000  # events queued for one browser before it is dropped as too slow
+
+Snapshot = Callable[[], dict[str, Any]]
+Question = Callable[[dict[str, Any]], None]
+
+
+class DisplayServer:
+    """Serve the display on ``host:port`` and push events to every connected browser."""
+
+    def __init__(self, host: str, port: int, snapshot: Snapshot, on_question: Question,
+                 assets: Path = ASSETS) -> None:
+        self.host, self.port = host, port
+        self.snapshot, self.on_question = snapshot, on_question
+        self.assets = assets
+        self.loop = asyncio.new_event_loop()
+        self.clients: set[asyncio.Queue[dict[str, Any] | None]] = set()
+        self.questions = 0
+        self.rejected = 0
+        self._runner: web.AppRunner | None = None
+        self._thread = threading.Thread(target=self.loop.run_forever, name="display-web", daemon=True)
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}/"
+
+    def start(self) -> str:
+        """Bind and serve; return the page's URL. UsageError when the address cannot be bound."""
+        if not (self.assets / "index.html").is_file():
+            raise UsageError(f"display assets not found in {self.assets}")
+        self._thread.start()
+        try:
+            asyncio.run_coroutine_threadsafe(self._start(), self.loop).result(timeout=30)
+        except OSError as err:
+            self.stop()
+            raise UsageError(f"display cannot listen on {self.host}:{self.port}: {err.strerror or err}") from None
+        return self.url
+
+    async def _start(self) -> None:
+        app = web.Application()
+        app.router.add_get("/", self._index)
+        app.router.add_get("/state", self._state)
+        app.router.add_get("/ws", self._ws)
+        app.router.add_static("/assets/", self.assets, show_index=False)
+        self._runner = web.AppRunner(app, access_log=None)
+        await self._runner.setup()
+        site = web.TCPSite(self._runner, self.host, self.port)
+        await site.start()
+        if self.port == 0:  # an ephemeral port (tests): report the one the system chose
+            server = getattr(site, "_server", None)
+            if server is not None and server.sockets:
+                self.port = server.sockets[0].getsockname()[1]
+
+    def push(self, events: list[dict[str, Any]]) -> None:
+        """Send events to every browser (thread-safe, never blocks)."""
+        if events and self.loop.is_running():
+            self.loop.call_soon_threadsafe(self._fan_out, events)
+
+    def _fan_out(self, events: list[dict[str, Any]]) -> None:
+        for q in list(self.clients):
+            if q.qsize() + len(events) > MAX_QUEUED:
+                self.clients.discard(q)
+                q.put_nowait(None)  # too slow: close it; it reconnects and gets a snapshot
+                continue
+            for ev in events:
+                q.put_nowait(ev)
+
+    def stop(self) -> None:
+        if self.loop.is_running():
+            if self._runner is not None:
+                fut = asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self.loop)
+                try:
+                    fut.result(timeout=5)
+                except Exception:  # noqa: BLE001 - shutting down anyway
+                    pass
+            self.loop.call_soon_threadsafe(self.loop.stop)
+            self._thread.join(timeout=5)
+
+    # -- handlers -------------------------------------------------------------------
+    async def _index(self, request: web.Request) -> web.FileResponse:
+        return web.FileResponse(self.assets / "index.html")
+
+    async def _state(self, request: web.Request) -> web.Response:
+        return web.json_response(self.snapshot())
+
+    async def _ws(self, request: web.Request) -> web.WebSocketResponse:
+        ws = web.WebSocketResponse(heartbeat=20, max_msg_size=64 * 1024)
+        if len(self.clients) >= MAX_CLIENTS:
+            raise web.HTTPServiceUnavailable(text="too many display clients")
+        await ws.prepare(request)
+        queue: asyncio.Queue[dict[str, Any] | None] = asyncio.Queue()
+        self.clients.add(queue)
+        await ws.send_json(self.snapshot())
+        sender = asyncio.ensure_future(self._send(ws, queue))
+        try:
+            async for msg in ws:
+                if msg.type == WSMsgType.TEXT:
+                    await ws.send_json(self._question(msg.data))
+        finally:
+            self.clients.discard(queue)
+            sender.cancel()
+        return ws
+
+    async def _send(self, ws: web.WebSocketResponse, queue: asyncio.Queue[dict[str, Any] | None]) -> None:
+        while True:
+            ev = await queue.get()
+            if ev is None:
+                await ws.close()
+                return
+            await ws.send_json(ev)
+
+    def _question(self, text: str) -> dict[str, Any]:
+        """Check a browser's question and pass it on; return the reply for that browser."""
+        try:
+            data = json.loads(text)
+            if not isinstance(data, dict) or data.get("type") != "question":
+                raise messages.MessageError("expected {\"type\": \"question\", \"plan_id\": ..., \"step\": n}")
+            question = {"plan_id": data.get("plan_id"), "step": data.get("step")}
+            messages.validate("human_question", question)
+            self.on_question(question)
+        except (ValueError, messages.MessageError) as err:
+            self.rejected += 1
+            return {"type": "error", "message": str(err)[:300]}
+        self.questions += 1
+        return {"type": "asked", "plan_id": question["plan_id"], "index": question["step"]}

@@ -1,0 +1,96 @@
+"""display: a live web page of the plan, its explanations and the human's verdicts; speaks if asked.
+
+Thin: callbacks hand each payload to the ROS-free
+:class:`oeg_ros.protocol.display_state.DisplayState` and push what it returns
+to the browsers through :class:`oeg_ros.protocol.web.DisplayServer`; a
+"Why?" click comes back from the server and is published on
+``/human/question``. With ``speak:=true`` each explanation (and answer) is
+also said by :class:`oeg_ros.protocol.speech.Speaker`.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from oeg_ros.core.errors import UsageError
+from oeg_ros.protocol.display_state import DisplayState
+from oeg_ros.protocol.speech import OUTPUTS, Speaker
+from oeg_ros.protocol.web import DisplayServer
+from oeg_ros.ros.common import JsonNode, main_for
+
+TOPICS = ("/plan", "/plan_step", "/explanation", "/human/feedback")
+
+
+class Display(JsonNode):
+    """Serve http://host:port/ and keep it in step with the topics."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("display", **kwargs)
+        host = self.param("host", "127.0.0.1", "address the web page is served on (127.0.0.1: this machine only)")
+        port = self.param("port", 8040, "TCP port of the web page (0: any free port, logged)")
+        hold = self.param("hold_s", 5.0, "longest wait to show a running step whose explanation has not arrived")
+        speak = self.param("speak", False, "say each explanation with espeak-ng")
+        output = self.param("speech_output", "auto", f"{' or '.join(OUTPUTS)}: auto writes WAV files "
+                            "when there is no audio device")
+        folder = self.param("speech_dir", "", "folder of the WAV files (empty: <tmp>/oeg_ros_speech)")
+        if not 0 <= port <= 65535:
+            raise UsageError(f"port must be within 0..65535, not {port}")
+        self.state = DisplayState(hold_s=hold)
+        self._lock = threading.Lock()  # the web thread reads snapshots while ROS callbacks write
+        self.speaker = Speaker(folder or Path(tempfile.gettempdir()) / "oeg_ros_speech", output) if speak else None
+        self.pub_question = self.json_publisher("/human/question")
+        self.server = DisplayServer(host, port, self._snapshot, self._question)
+        self.url = self.server.start()
+        for topic in TOPICS:
+            self.json_subscription(topic, self._handler(topic))
+        self.create_timer(0.5, self._release)
+        where = ""
+        if self.speaker is not None:
+            to = f" to {self.speaker.folder}" if self.speaker.output.value == "wav" else ""
+            where = f"; speaking ({self.speaker.output.value}{to})"
+        self.get_logger().info(f"display at {self.url}{where}")
+        self.diag.set("url", self.url)
+
+    def close(self) -> None:
+        self.server.stop()
+        if self.speaker is not None:
+            self.speaker.close()
+
+    def _handler(self, topic: str) -> Callable[[dict[str, Any]], None]:
+        return lambda payload: self.on_payload(topic, payload)
+
+    def on_payload(self, topic: str, payload: dict[str, Any]) -> None:
+        with self._lock:
+            events = self.state.ingest(topic, payload)
+        self.server.push(events)
+        if self.speaker is not None and topic == "/explanation":
+            self.speaker.say(payload["sentence"], f"{payload['plan_id']}-{payload['step']['index']}")
+
+    def _release(self) -> None:
+        with self._lock:
+            events = self.state.release()
+        self.server.push(events)
+        self.diag.set("questions", self.server.questions)
+        self.diag.set("rejected_questions", self.server.rejected)
+        if self.speaker is not None:
+            self.diag.set("spoken", self.speaker.count)
+
+    def _snapshot(self) -> dict[str, Any]:
+        with self._lock:
+            return self.state.snapshot()
+
+    def _question(self, question: dict[str, Any]) -> None:
+        self.pub_question(question)  # rclpy publishers are thread-safe
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(Display, "display", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

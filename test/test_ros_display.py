@@ -1,0 +1,115 @@
+"""The live display in a real browser: Debian's headless Chromium, driven by Selenium.
+
+The real console scripts run as processes (display, explainer, mock human,
+executor) on their own ROS domain; the page must show each explanation
+before its step is marked running, and answer "Why?".
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_ros_processes import RUN_TIMEOUT_S, Nodes, world  # noqa: F401 - world is a fixture
+from test_ros_support import Recorder
+
+pytestmark = pytest.mark.ros
+CHROMIUM, DRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
+
+
+def wait_for(cond: Any, timeout: float, what: str, poll: float = 0.2) -> Any:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = cond()
+        if value:
+            return value
+        time.sleep(poll)
+    raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+
+
+@pytest.fixture
+def browser() -> Iterator[Any]:
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    assert shutil.which("chromium") and Path(DRIVER).is_file(), "./dev test installs chromium and chromium-driver"
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    profile = tempfile.mkdtemp(prefix="oeg-chromium-")
+    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 f"--user-data-dir={profile}", "--window-size=1400,1000"):
+        opts.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def start_display(nodes: Nodes, **params: Any) -> str:
+    nodes.start("display", port=0, **params)
+    found = wait_for(lambda: re.search(r"display at (http://127\.0\.0\.1:\d+/)", nodes.log("display")), 60,
+                     "the display's URL in its log")
+    return found.group(1)
+
+
+def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
+    world: tuple[Nodes, Recorder, dict[str, str]], browser: Any, tmp_path: Path,  # noqa: F811
+) -> None:
+    from selenium.webdriver.common.by import By
+
+    nodes, rec, files = world
+    url = start_display(nodes)
+    browser.get(url)
+    wait_for(lambda: browser.find_element(By.ID, "connection").text == "live", 30, "the WebSocket")
+    models = {k: files[k] for k in ("robot_domain", "robot_problem")}
+    human = {**models, "human_domain": files["human_domain"]}
+    nodes.start("explainer", **human)
+    nodes.start("mock_human", **human)
+    # Explainer, mock human, display and the recorder listen on /plan_step before the executor starts.
+    nodes.start("rover_executor", **models, plan_file=files["plan_file"], step_duration_s=0.3, min_subscribers=4,
+                clearance_timeout_s=RUN_TIMEOUT_S)
+    wait_for(lambda: "Finished" in browser.find_element(By.ID, "summary").text, RUN_TIMEOUT_S,
+             "the summary on the page")
+    log = browser.execute_script("return window.oegLog")
+    explained = [e["index"] for e in log if e["type"] == "explanation"]
+    assert explained == [0, 3], "the tiny scenario is explained before steps 0 and 3"
+    for index in explained:
+        shown = next(i for i, e in enumerate(log) if e["type"] == "explanation" and e["index"] == index)
+        running = next(i for i, e in enumerate(log) if e["type"] == "step" and e["index"] == index
+                       and e["status"] == "EXECUTING")
+        assert shown < running, f"step {index} was marked running before its explanation was shown"
+    history = browser.find_element(By.ID, "history").text
+    assert "step 3:" in history and "surprised" not in history
+    assert "explained" in browser.find_element(By.ID, "step-3").text
+
+    browser.find_element(By.CSS_SELECTOR, "#step-3 button.why").click()
+    try:
+        answer = wait_for(lambda: browser.find_element(By.ID, "answer").text, 60, "the answer to Why?")
+    except AssertionError as err:
+        rec.executor.spin_once(timeout_sec=0.5)
+        page = browser.execute_script("return window.oegLog")[-8:]
+        raise AssertionError(f"{err}\npage: {page}\n{rec.dump(10)}\n{nodes.log('explainer')[-3000:]}\n"
+                             f"{nodes.log('display')}") from None
+    assert answer.startswith("Why move") and "I told you before it" in answer and "base" in answer
+    browser.find_element(By.CSS_SELECTOR, "#step-1 button.why").click()
+    wait_for(lambda: "what you would have done too" in browser.find_element(By.ID, "answer").text, 60,
+             "the answer about a step that needed nothing")
+    rec.spin_until(lambda: len(rec.of("/explanation", kind="answer")) == 2, 30, "both answers on /explanation")
+    answers = rec.of("/explanation", kind="answer")
+    assert [a["step"]["index"] for a in answers] == [3, 1] and [a["answer"] for a in answers] == ["explained",
+                                                                                               "expected"]
+    assert rec.of("/human/question") == [{"plan_id": answers[0]["plan_id"], "step": 3},
+                                         {"plan_id": answers[0]["plan_id"], "step": 1}]
+    rec.spin_until(lambda: bool(rec.summaries()), 30, "the mock human's summary")
+    assert rec.summaries()[-1]["surprises"] == 0, "answers are not taken for explanations by the mock human"
+    browser.save_screenshot(str(tmp_path / "display.png"))
+    assert (tmp_path / "display.png").stat().st_size > 10_000
