@@ -113,18 +113,21 @@ class DisplayServer:
         return web.json_response(self.snapshot())
 
     async def _ws(self, request: web.Request) -> web.WebSocketResponse:
-        ws = web.WebSocketResponse(heartbeat=20, max_msg_size=64 * 1024)
+        # No permessage-deflate: the events are small, and Chromium's compressed frames were seen to
+        # end the connection on the first message it sent (aiohttp 3.14).
+        ws = web.WebSocketResponse(heartbeat=20, max_msg_size=64 * 1024, compress=False)
         if len(self.clients) >= MAX_CLIENTS:
             raise web.HTTPServiceUnavailable(text="too many display clients")
         await ws.prepare(request)
         queue: asyncio.Queue[dict[str, Any] | None] = asyncio.Queue()
+        # One writer per socket: the snapshot, the events and the replies all go through its queue.
+        queue.put_nowait(self.snapshot())
         self.clients.add(queue)
-        await ws.send_json(self.snapshot())
         sender = asyncio.ensure_future(self._send(ws, queue))
         try:
             async for msg in ws:
                 if msg.type == WSMsgType.TEXT:
-                    await ws.send_json(self._question(msg.data))
+                    queue.put_nowait(self._question(msg.data))
         finally:
             self.clients.discard(queue)
             sender.cancel()
@@ -150,5 +153,8 @@ class DisplayServer:
         except (ValueError, messages.MessageError) as err:
             self.rejected += 1
             return {"type": "error", "message": str(err)[:300]}
+        except Exception as err:  # noqa: BLE001 - e.g. the node shutting down: tell the browser, keep serving
+            self.rejected += 1
+            return {"type": "error", "message": f"question not sent: {type(err).__name__}: {err}"[:300]}
         self.questions += 1
         return {"type": "asked", "plan_id": question["plan_id"], "index": question["step"]}

@@ -50,6 +50,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
     p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
+    p.add_argument("--display", action="store_true", help="also run the live display and open it in a browser")
+    p.add_argument("--display-port", type=int, default=8040, help="port of the live display (0: any free one)")
+    p.add_argument("--speak", action="store_true",
+                   help="say each explanation with espeak-ng (WAV files in --speech-dir without an audio device)")
+    p.add_argument("--speech-dir", default="", help="folder of the WAV files (default: <tmp>/oeg_ros_speech)")
     p.set_defaults(func=run)
 
 
@@ -102,7 +107,7 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
     human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
     planning = {"planner": args.planner, "planner_timeout_s": float(args.planner_timeout)}
-    return {
+    out = {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
              "phrases": "auto" if args.phrases is None else args.phrases}),
@@ -110,8 +115,15 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
         "rover_executor": node_command("rover_executor") + ros_args(
             {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": 2}),
+             "clearance_timeout_s": float(args.clearance_timeout),
+             "min_subscribers": 3 if args.display or args.speak else 2}),
     }
+    if args.display or args.speak:
+        # The display serves the page and speaks; it starts before the executor, which waits for it.
+        display = node_command("display") + ros_args(
+            {"port": args.display_port, "speak": bool(args.speak), "speech_dir": args.speech_dir})
+        out = {"display": display, **out}
+    return out
 
 
 class Demo:
@@ -131,11 +143,28 @@ class Demo:
         hook = death_signal()  # the demo has no other thread yet, so a pre-exec hook is safe
         for name, cmd in commands(self.args).items():
             self.logs[name] = Path(self.tmp.name) / f"{name}.log"
-            err = None if self.args.verbose else self.logs[name].open("w")
+            err = None if self.args.verbose and name != "display" else self.logs[name].open("w")
             out = subprocess.PIPE if name == "mock_human" else err
             self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=err, text=True,
                                                 preexec_fn=hook)
         threading.Thread(target=self._relay, daemon=True).start()
+        if "display" in self.procs:
+            threading.Thread(target=self._open_display, daemon=True).start()
+
+    def _open_display(self) -> None:
+        """Print the display's URL once it serves (and open it in a browser with --display)."""
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and self.procs["display"].poll() is None:
+            text = self.logs["display"].read_text(errors="replace") if self.logs["display"].is_file() else ""
+            m = re.search(r"display at (http://\S+/)(.*)", text)
+            if m:
+                print(f"oeg demo: live display at {m.group(1)}{m.group(2)}", flush=True)
+                if self.args.display:
+                    import webbrowser
+
+                    webbrowser.open(m.group(1))  # beside the terminal transcript; no browser: nothing happens
+                return
+            time.sleep(0.2)
 
     def _relay(self) -> None:
         stream = self.procs["mock_human"].stdout
