@@ -17,6 +17,7 @@ from oeg_ros.core.explicability import Judge, Mode
 from oeg_ros.core.features import Change, apply_changes
 from oeg_ros.core.model import Model, Step
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.prediction import overall, predicted_plan, share
 from oeg_ros.protocol.messages import DuplicateMessage, MessageError, StaleMessage, is_older, step_json
 
 
@@ -28,6 +29,7 @@ class Tally:
     explanations: int = 0
     plans: int = 0
     surprised_at: list[dict[str, Any]] = field(default_factory=list)
+    shares: list[float | None] = field(default_factory=list)  # the human-study measure, per step
 
 
 class Observer:
@@ -154,12 +156,31 @@ class Observer:
         self.check_plan(plan_id)
         if not 0 <= index <= len(self.steps) or self._judge is None:
             raise MessageError(f"step {index} is not in plan {plan_id}")
-        ok = self._judge.explicable(self.model, len(self.prefix) + index)
+        k = len(self.prefix) + index
+        ok = self._judge.explicable(self.model, k)
         if index < len(self.steps):
             self.tally.steps += 1
         if not ok:
             self.tally.surprised_at.append(dict(step_json(index, self.step(index)), plan_id=plan_id))
         return ok
+
+    def predict(self, plan_id: str, index: int) -> float:
+        """Return share_k for step ``index``: how much of the robot's rest the human predicts now (counted).
+
+        Called after :meth:`judge` with the same model (README: "The human-study measure").
+        """
+        self.check_plan(plan_id)
+        if self._judge is None or not 0 <= index < len(self.steps):
+            raise MessageError(f"step {index} is not an action of plan {plan_id}")
+        k = len(self.prefix) + index
+        rest = self._judge.plan[k:]
+        state = self._judge.states(self.model)[k]
+        value = share(rest, predicted_plan(self.oracle, self.model, state, rest, self.mode is Mode.PLAN))
+        self.tally.shares.append(round(value, 3))
+        return value
+
+    def could_not_predict(self) -> None:
+        self.tally.shares.append(None)
 
     def summary(self) -> dict[str, Any]:
         t = self.tally
@@ -172,6 +193,8 @@ class Observer:
             "surprises": len(t.surprised_at),
             "surprised_at": [{k: v for k, v in s.items() if k != "plan_id"} for s in t.surprised_at],
             "plans": t.plans,
+            "predicted_share": overall(t.shares),
+            "predicted_shares": list(t.shares)[-10000:],
         }
 
 
@@ -182,3 +205,10 @@ def summary_line(summary: dict[str, Any]) -> str:
         f"summary: steps={s['steps']} explanations={s['explanations']} "
         f"features={s['features']} surprises={s['surprises']}"
     )
+
+
+def prediction_line(summary: dict[str, Any]) -> str:
+    """Return the human-study measure as the demo prints it, after the summary line."""
+    shares = " ".join("-" if v is None else f"{v:.2f}" for v in summary.get("predicted_shares", ()))
+    value = summary.get("predicted_share")
+    return f"predicted share: {'-' if value is None else f'{value:.3f}'} (per step: {shares or 'none'})"

@@ -19,7 +19,7 @@ from oeg_ros.core.explicability import MODES
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.observer import Observer, summary_line
+from oeg_ros.protocol.observer import Observer, prediction_line, summary_line
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
 
@@ -113,6 +113,12 @@ class MockHuman(JsonNode):
             except PlannerError as err:
                 verdict = None
                 self.get_logger().warning(f"cannot judge step {index}: {err}")
+            if step is not None:
+                try:
+                    obs.predict(plan_id, index)  # the human-study measure: what it predicts of the rest
+                except PlannerError as err:
+                    obs.could_not_predict()
+                    self.get_logger().warning(f"cannot predict the plan at step {index}: {err}")
             self.pub_feedback({"kind": "verdict", "plan_id": plan_id, "step": payload["step"],
                                "explicable": verdict})
             what = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}[verdict]
@@ -124,6 +130,7 @@ class MockHuman(JsonNode):
             summary = obs.summary()
             self.summaries.append(summary)
             self.pub_feedback(summary)
+            self.say(prediction_line(summary))  # before the summary line, which ends the demo
             self.say(summary_line(summary))
 
     def _await(self, done: Callable[[], bool], topic: str, wait: float) -> None:
