@@ -96,6 +96,7 @@ def assert_files_agree(out: Path) -> list[dict[str, str]]:
         assert (t["parts"], t["total"], t["largest"], t["mean"]) == (r["parts"], r["total"], r["largest"], r["mean"])
         assert (int(t["calls"]), float(t["wall s"])) == (int(r["planner_calls"]), round(float(r["wall_s"]), 1))
         assert int(t["length"]) == int(r["plan_length"])
+        assert t["predicted"] == (f"{float(r['predicted_share']):.3f}" if r["predicted_share"] else "–")
     return csv_rows
 
 
@@ -122,3 +123,6 @@ def test_demo_scenario_is_its_own_table_with_several_sub_explanations(demo_repor
     assert oeg["section"] == "demo" and int(oeg["parts"]) > 1
     mce = next(r for r in rows if r["strategy"] == "mce")
     assert int(mce["parts"]) == 1
+    # The human-study measure, per strategy, beside the paper's figures.
+    assert 0 < float(oeg["predicted_share"]) <= 1 and 0 < float(mce["predicted_share"]) <= 1
+    assert "| oeg, tie-robust | " in md and "| 0.783 |" in md and "| 0.753 |" in md

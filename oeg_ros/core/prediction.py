@@ -25,7 +25,8 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Sequence
 
-from oeg_ros.core.model import Model, State, Step, validate
+from oeg_ros.core.features import Change, apply_changes
+from oeg_ros.core.model import Model, State, Step, forced_states, validate
 from oeg_ros.core.oracle import Oracle
 
 PAPER = {"oeg": 0.783, "mce": 0.753}
@@ -61,3 +62,26 @@ def overall(shares: Sequence[float | None]) -> float | None:
     """Return the mean of the steps' shares that could be computed (None if none)."""
     known = [s for s in shares if s is not None]
     return round(sum(known) / len(known), 3) if known else None
+
+
+def shares_for(oracle: Oracle, human: Model, plan: Sequence[Step], parts: Sequence[tuple[int, Sequence[Change]]],
+               plan_mode: bool = False) -> list[float]:
+    """Return share_k for k = 0..n-1 for a human told ``parts`` ((step, changes)) just before their steps.
+
+    The same human as the mock human: the changes of a sub-explanation are
+    taken in at its step, before the step is judged and the rest predicted.
+    """
+
+    by_step: dict[int, list[Change]] = {}
+    for step, changes in parts:
+        by_step.setdefault(step, []).extend(changes)
+    out, model, told = [], human, False
+    states = forced_states(model, plan)
+    for k in range(len(plan)):
+        if by_step.get(k):
+            model, told = apply_changes(model, by_step[k]), True
+        if told:
+            states, told = forced_states(model, plan), False
+        rest = plan[k:]
+        out.append(round(share(rest, predicted_plan(oracle, model, states[k], rest, plan_mode)), 3))
+    return out

@@ -68,6 +68,7 @@ class Row:
     wall_s: float = 0.0
     steps: tuple[int, ...] = ()
     minimal: bool = True  # False: some part is the complete fallback (mode plan only)
+    predicted_share: float | None = None  # the human-study measure (README), when asked for and in time
 
 
 def run_strategy(
@@ -84,6 +85,7 @@ def run_strategy(
     jobs: int = 1,
     naive: bool = False,
     progress: Any = None,
+    predict: bool = False,
 ) -> Row:
     """Run one strategy with a fresh oracle under a per-run time budget."""
     from oeg_ros.api import make_oracle
@@ -100,13 +102,24 @@ def run_strategy(
         return Row(problem, strategy, mode.value, status, len(plan), planner_calls=oracle.stats.planner_calls,
                    cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start)
     sizes = [len(p.changes) for p in res.parts]
-    return Row(
+    row = Row(
         problem, strategy, mode.value, "ok", len(plan), len(sizes), sum(sizes), max(sizes, default=0),
         round(sum(sizes) / len(sizes), 2) if sizes else 0.0, oracle.stats.planner_calls,
         oracle.stats.cache_hits + oracle.stats.bound_hits, round(time.monotonic() - start, 2),
         tuple(p.step for p in res.parts),
         all(p.minimal for p in res.parts),
     )
+    if predict:
+        # After the strategy's own figures are taken, within the same budget and oracle
+        # (most of its h* queries are cache hits by now).
+        from oeg_ros.core.prediction import overall, shares_for
+
+        try:
+            row.predicted_share = overall(shares_for(oracle, human, plan, [(p.step, p.changes) for p in res.parts],
+                                                     mode is Mode.PLAN))
+        except PlannerError:
+            row.predicted_share = None
+    return row
 
 
 def robot_call(robot: Model, planner: str, timeout: float) -> tuple[tuple[Step, ...], int, float]:

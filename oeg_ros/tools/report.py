@@ -136,7 +136,8 @@ def replot(args: argparse.Namespace) -> int:
         parts, total, largest = (int(r[k] or 0) for k in ("parts", "total", "largest"))
         sec.rows.append(Row(r["problem"], r["strategy"], r["mode"], r["status"], int(r["plan_length"] or 0),
                             parts, total, largest, float(r["mean"] or 0),
-                            int(r["planner_calls"]), int(r["cache_hits"]), float(r["wall_s"])))
+                            int(r["planner_calls"]), int(r["cache_hits"]), float(r["wall_s"]),
+                            predicted_share=float(r["predicted_share"]) if r.get("predicted_share") else None))
     meta = _machine(args, _command(args))
     plot(out / "results.png", list(sections.values()), meta, size=(WIDTH, HEIGHT), dpi=DPI)
     return Exit.OK
@@ -264,7 +265,8 @@ def _run_mode(sec: Section, name: str, pair: tuple, strategies: Sequence[str], m
         start = time.monotonic()
         try:
             row = run_strategy(name, robot, human, plan, cost, strategy, planner=args.planner,
-                               timeout=args.timeout, mode=mode, jobs=args.jobs, progress=relay)
+                               timeout=args.timeout, mode=mode, jobs=args.jobs, progress=relay,
+                               predict=True)
         except Exception as err:  # noqa: BLE001 - one failing run must not stop the report
             msg = " ".join(str(err).split()) or type(err).__name__
             row = Row(name, strategy, mode.value, f"error: {type(err).__name__}: {msg}", len(plan),

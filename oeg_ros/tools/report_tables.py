@@ -26,7 +26,7 @@ PAPER = {
 }
 PAPER_PROBLEMS = tuple(f"p{i:02d}" for i in range(1, 11))
 CSV_FIELDS = ("section", "problem", "strategy", "mode", "status", "plan_length", "parts", "total", "largest",
-              "mean", "planner_calls", "cache_hits", "wall_s", "steps", "paper_total")
+              "mean", "planner_calls", "cache_hits", "wall_s", "steps", "paper_total", "predicted_share")
 WIDTH, HEIGHT, DPI = 13.0, 9.0, 100  # results.png is WIDTH*DPI x HEIGHT*DPI pixels
 
 
@@ -84,6 +84,7 @@ def csv_rows(sections: Sequence[Section]) -> list[dict[str, object]]:
                 "largest": r.largest if ok else "", "mean": f"{r.mean:.2f}" if ok else "",
                 "planner_calls": r.planner_calls, "cache_hits": r.cache_hits, "wall_s": f"{r.wall_s:.2f}",
                 "steps": " ".join(map(str, r.steps)), "paper_total": _blank(paper_total(sec, r.problem, r.strategy)),
+                "predicted_share": _blank(r.predicted_share if ok else None),
             })
     return rows
 
@@ -129,6 +130,7 @@ def markdown(sections: Sequence[Section], meta: dict[str, object]) -> str:
         lines += [f"## {sec.title}", ""]
         if sec.authors_pair:
             lines += summary_table(sec) + [""]
+        lines += prediction_table(sec) + [""]
         if len(sec.problems) == 1:
             lines += _single_problem_table(sec) + [""]
         else:
@@ -149,14 +151,14 @@ def _modes(sec: Section) -> list[str]:
 
 def _strategy_table(sec: Section, strategy: str) -> list[str]:
     paper = any(paper_total(sec, n, strategy) is not None for n, _ in sec.problems)
-    head = "| problem | length | mode | parts | total | largest | mean | calls | wall s |"
+    head = "| problem | length | mode | parts | total | largest | mean | predicted | calls | wall s |"
     head += " paper |" if paper else ""
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in sec.rows:
         if r.strategy != strategy:
             continue
         line = (f"| {r.problem} | {r.plan_length or '–'} | {r.mode} | {cell(r, 'parts')} | {cell(r, 'total')} | "
-                f"{cell(r, 'largest')} | {cell(r, 'mean')} | {r.planner_calls} | {r.wall_s:.1f} |")
+                f"{cell(r, 'largest')} | {cell(r, 'mean')} | {predicted(r)} | {r.planner_calls} | {r.wall_s:.1f} |")
         if paper:
             p = paper_total(sec, r.problem, strategy)
             line += f" {'' if p is None else p} |"
@@ -165,14 +167,35 @@ def _strategy_table(sec: Section, strategy: str) -> list[str]:
 
 
 def _single_problem_table(sec: Section) -> list[str]:
-    lines = ["| strategy | mode | length | parts | total | largest | mean | steps | calls | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| strategy | mode | length | parts | total | largest | mean | predicted | steps | calls | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sec.rows:
         steps = ", ".join(map(str, r.steps)) if r.status == "ok" and r.steps else "–"
         lines.append(f"| {r.strategy} | {r.mode} | {r.plan_length or '–'} | {cell(r, 'parts')} | {cell(r, 'total')} | "
-                     f"{cell(r, 'largest')} | {cell(r, 'mean')} | {steps} | {r.planner_calls} | {r.wall_s:.1f} |")
+                     f"{cell(r, 'largest')} | {cell(r, 'mean')} | {predicted(r)} | {steps} | {r.planner_calls} | "
+                     f"{r.wall_s:.1f} |")
     lines += ["", "*steps*: the 0-based plan steps the sub-explanations precede (the plan length means "
               "\"before reporting done\")."]
+    return lines
+
+
+def predicted(r: Row) -> str:
+    """The human-study measure of one run: '–' when the run or the prediction did not finish."""
+    return "–" if r.status != "ok" or r.predicted_share is None else f"{r.predicted_share:.3f}"
+
+
+def prediction_table(sec: Section) -> list[str]:
+    """The human-study measure per strategy and mode (mean over the problems that finished) beside the paper's."""
+    lines = ["Human-study measure: the mean share of the robot's remaining actions that the human model predicts "
+             "(README, \"The human-study measure\"); the paper's people: OEG 0.783, MCE 0.753.", "",
+             "| run | predicted share | problems | paper |", "|---|---|---|---|"]
+    for mode in _modes(sec):
+        for strategy in _strategies(sec):
+            vals = [r.predicted_share for r in sec.rows if r.strategy == strategy and r.mode == mode
+                    and r.status == "ok" and r.predicted_share is not None]
+            mean = f"{sum(vals) / len(vals):.3f}" if vals else "–"
+            paper = {"oeg": "0.783", "mce": "0.753"}.get(strategy, "")
+            lines.append(f"| {strategy}, {mode} | {mean} | {len(vals)} | {paper} |")
     return lines
 
 
