@@ -34,3 +34,12 @@ mock_human:
     planner_timeout_s: 60.0
     transcript: false           # print what the person experiences on stdout (oeg demo sets it)
     explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step
+
+display:
+  ros__parameters:
+    host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)
+    port: 8040                  # http://127.0.0.1:8040/ (0: any free port, logged)
+    hold_s: 5.0                 # longest wait to show a running step before its explanation arrived
+    speak: false                # say each explanation (and answer) with espeak-ng
+    speech_output: auto         # auto, audio or wav (auto: WAV files when there is no audio device)
+    speech_dir: ""              # folder of the WAV files; empty: <tmp>/oeg_ros_speech

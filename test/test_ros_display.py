@@ -81,7 +81,7 @@ def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
              "the summary on the page")
     log = browser.execute_script("return window.oegLog")
     explained = [e["index"] for e in log if e["type"] == "explanation"]
-    assert explained == [0, 3], "the tiny scenario is explained before steps 0 and 3"
+    assert explained == [0, 3], f"the tiny scenario is explained before steps 0 and 3; page log: {log}"
     for index in explained:
         shown = next(i for i, e in enumerate(log) if e["type"] == "explanation" and e["index"] == index)
         running = next(i for i, e in enumerate(log) if e["type"] == "step" and e["index"] == index
@@ -110,6 +110,23 @@ def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
     assert rec.of("/human/question") == [{"plan_id": answers[0]["plan_id"], "step": 3},
                                          {"plan_id": answers[0]["plan_id"], "step": 1}]
     rec.spin_until(lambda: bool(rec.summaries()), 30, "the mock human's summary")
-    assert rec.summaries()[-1]["surprises"] == 0, "answers are not taken for explanations by the mock human"
+    summary = rec.summaries()[-1]
+    assert summary["surprises"] == 0, "answers are not taken for explanations by the mock human"
+    assert len(summary["predicted_shares"]) == 5 and 0 < summary["predicted_share"] <= 1
+    assert "predicted share" in browser.find_element(By.ID, "summary").text
     browser.save_screenshot(str(tmp_path / "display.png"))
     assert (tmp_path / "display.png").stat().st_size > 10_000
+
+
+def test_display_on_a_busy_port_exits_with_a_usage_error_naming_it(world: tuple[Nodes, Recorder, dict[str, str]],  # noqa: F811
+                                                                   ) -> None:
+    import socket
+
+    nodes, _, _ = world
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = nodes.start("display", port=port)
+        assert proc.wait(timeout=60) == 2
+    assert f"cannot start: display cannot listen on 127.0.0.1:{port}" in nodes.log("display")

@@ -71,7 +71,7 @@ class DisplayServer:
         app.router.add_get("/state", self._state)
         app.router.add_get("/ws", self._ws)
         app.router.add_static("/assets/", self.assets, show_index=False)
-        self._runner = web.AppRunner(app, access_log=None)
+        self._runner = web.AppRunner(app, access_log=None, shutdown_timeout=2.0)
         await self._runner.setup()
         site = web.TCPSite(self._runner, self.host, self.port)
         await site.start()
@@ -96,6 +96,8 @@ class DisplayServer:
 
     def stop(self) -> None:
         if self.loop.is_running():
+            # Close every page's socket first, so the runner's cleanup has no handler left to wait for.
+            self.loop.call_soon_threadsafe(self._close_all)
             if self._runner is not None:
                 fut = asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self.loop)
                 try:
@@ -104,6 +106,11 @@ class DisplayServer:
                     pass
             self.loop.call_soon_threadsafe(self.loop.stop)
             self._thread.join(timeout=5)
+
+    def _close_all(self) -> None:
+        for q in list(self.clients):
+            q.put_nowait(None)
+        self.clients.clear()
 
     # -- handlers -------------------------------------------------------------------
     async def _index(self, request: web.Request) -> web.FileResponse:
@@ -115,7 +122,8 @@ class DisplayServer:
     async def _ws(self, request: web.Request) -> web.WebSocketResponse:
         # No permessage-deflate: the events are small, and Chromium's compressed frames were seen to
         # end the connection on the first message it sent (aiohttp 3.14).
-        ws = web.WebSocketResponse(heartbeat=20, max_msg_size=64 * 1024, compress=False)
+        # No heartbeat either: a loaded machine must not drop a live page (a closed tab closes its TCP socket).
+        ws = web.WebSocketResponse(max_msg_size=64 * 1024, compress=False)
         if len(self.clients) >= MAX_CLIENTS:
             raise web.HTTPServiceUnavailable(text="too many display clients")
         await ws.prepare(request)

@@ -128,7 +128,12 @@ function connect() {
   socket = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
   socket.onopen = () => { conn.textContent = "live"; conn.className = "on"; };
   socket.onmessage = (m) => handle(JSON.parse(m.data));
-  socket.onclose = () => { conn.textContent = "reconnecting…"; conn.className = "off"; setTimeout(connect, 1000); };
+  socket.onclose = (e) => {
+    window.oegLog.push({ type: "closed", index: e.code, status: e.reason, t: performance.now() });
+    conn.textContent = "reconnecting…";
+    conn.className = "off";
+    setTimeout(connect, 1000);
+  };
 }
 
 connect();
