@@ -9,16 +9,22 @@ from test_ros_session import BASE, PLAN, pair, session  # noqa: F401 - pair is a
 
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.answers import About, answer
+from oeg_ros.protocol.session import Session
+
+
+def cleared(pair: tuple[Any, Any], upto: int) -> Session:  # noqa: F811
+    """Return an oeg session on the tiny plan whose steps 0..upto-1 are cleared."""
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    for k in range(upto):
+        s.clear("run-1", k)
+    return s
 
 
 def test_past_step_answer_gives_the_changes_that_made_it_explicable(pair: tuple[Any, Any]) -> None:  # noqa: F811
-    s = session(pair)
-    s.start_plan("run-1", (), PLAN)
-    for k in range(5):
-        s.clear("run-1", k)
-    a = answer(s, "run-1", 3)
+    a = answer(cleared(pair, 5), "run-1", 3)
     assert a.about is About.EXPLAINED and a.changes == (BASE,)
-    assert a.sentence.startswith("Why move from") or a.sentence.startswith("Why move rover0")
+    assert a.sentence.startswith("Why move rover0, w1 and w0? I told you before it: ")
     assert "base" in a.sentence
     payload = a.payload()
     messages.validate("explanation", payload)
@@ -26,19 +32,13 @@ def test_past_step_answer_gives_the_changes_that_made_it_explicable(pair: tuple[
 
 
 def test_step_that_needed_nothing_is_what_the_human_would_do_too(pair: tuple[Any, Any]) -> None:  # noqa: F811
-    s = session(pair)
-    s.start_plan("run-1", (), PLAN)
-    for k in range(3):
-        s.clear("run-1", k)
-    a = answer(s, "run-1", 1)
+    a = answer(cleared(pair, 3), "run-1", 1)
     assert a.about is About.EXPECTED and a.changes == ()
     assert "what you would have done too" in a.sentence
 
 
 def test_future_step_answer_says_what_will_be_said_then(pair: tuple[Any, Any]) -> None:  # noqa: F811
-    s = session(pair)
-    s.start_plan("run-1", (), PLAN)
-    s.clear("run-1", 0)
+    s = cleared(pair, 1)
     ahead = answer(s, "run-1", 3)
     assert ahead.about is About.TO_EXPLAIN and ahead.changes == (BASE,)
     assert "Just before it I will tell you" in ahead.sentence
