@@ -15,6 +15,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
+        ("share/" + package_name + "/data/rovers", glob("data/rovers/*")),
         ("share/" + package_name + "/display_assets", glob("oeg_ros/protocol/display_assets/*")),
     ],
     # The display's page, script and style ship inside the package: nothing is loaded from the internet.
