@@ -113,14 +113,14 @@ class MockHuman(JsonNode):
             except PlannerError as err:
                 verdict = None
                 self.get_logger().warning(f"cannot judge step {index}: {err}")
+            self.pub_feedback({"kind": "verdict", "plan_id": plan_id, "step": payload["step"],
+                               "explicable": verdict})
             if step is not None:
                 try:
-                    obs.predict(plan_id, index)  # the human-study measure: what it predicts of the rest
+                    obs.predict(plan_id, index)  # the human-study measure, after the verdict is out
                 except PlannerError as err:
                     obs.could_not_predict()
                     self.get_logger().warning(f"cannot predict the plan at step {index}: {err}")
-            self.pub_feedback({"kind": "verdict", "plan_id": plan_id, "step": payload["step"],
-                               "explicable": verdict})
             what = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}[verdict]
             text = step.text() if step is not None else "done"
             self.say(f"  {index:>3}. {text:<48} human: {what}")
