@@ -130,3 +130,16 @@ def test_display_on_a_busy_port_exits_with_a_usage_error_naming_it(world: tuple[
         proc = nodes.start("display", port=port)
         assert proc.wait(timeout=60) == 2
     assert f"cannot start: display cannot listen on 127.0.0.1:{port}" in nodes.log("display")
+
+
+def test_demo_with_display_or_speak_starts_the_display_before_the_executor_waits_for_it() -> None:
+    from oeg_ros.tools.cli import build_parser
+    from oeg_ros.tools.demo import commands
+
+    plain = commands(build_parser().parse_args(["demo"]))
+    assert "display" not in plain and "min_subscribers:=2" in plain["rover_executor"]
+    shown = commands(build_parser().parse_args(["demo", "--display", "--display-port", "8055"]))
+    assert list(shown)[0] == "display" and "port:=8055" in shown["display"] and "speak:=false" in shown["display"]
+    assert "min_subscribers:=3" in shown["rover_executor"]
+    spoken = commands(build_parser().parse_args(["demo", "--speak", "--speech-dir", "/tmp/x"]))
+    assert "speak:=true" in spoken["display"] and "speech_dir:=/tmp/x" in spoken["display"]
