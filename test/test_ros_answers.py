@@ -67,3 +67,10 @@ def test_answer_payload_is_not_mistaken_for_an_explanation() -> None:
     messages.validate("human_question", {"plan_id": "r-1", "step": 2})
     with pytest.raises(messages.MessageError):
         messages.validate("human_question", {"plan_id": "r-1", "step": -1})
+
+
+def test_without_explanations_the_explainer_does_not_claim_a_step_was_expected(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = session(pair, strategy="none")
+    s.start_plan("run-1", (), PLAN)
+    s.clear("run-1", 0)
+    assert answer(s, "run-1", 0).about is About.UNKNOWN and answer(s, "run-1", 3).about is About.UNKNOWN

@@ -72,14 +72,14 @@ def answer(state: Session, plan_id: str, index: int) -> Answer:
     def answered(about: About, changes: tuple[Change, ...], text: str) -> Answer:
         return Answer(plan_id, index, step, about, changes, text, state.strategy)
 
+    if state.strategy == "none":
+        return answered(About.UNKNOWN, (), f"Why {what}? I am not explaining this plan, so I cannot say.")
     if index in state.cleared:
         if changes:
             because = state.narrator.sentence(changes, step, plan)
             return answered(About.EXPLAINED, changes, f"Why {what}? I told you before it: {_tail(because)}")
         return answered(About.EXPECTED, (), f"Why {what}? It is what you would have done too: with what you knew "
                         "by then, it was a step of a best plan, so it needed no explanation.")
-    if state.strategy == "none":
-        return answered(About.UNKNOWN, (), f"Why {what}? I am not explaining this plan, so I cannot say.")
     if state.schedule is None:
         return answered(About.UNKNOWN, (), f"Why {what}? I have not worked that out yet (the planner did not "
                         "answer in time); I will explain it before it runs if it needs it.")
