@@ -143,3 +143,67 @@ def test_demo_with_display_or_speak_starts_the_display_before_the_executor_waits
     assert "min_subscribers:=3" in shown["rover_executor"]
     spoken = commands(build_parser().parse_args(["demo", "--speak", "--speech-dir", "/tmp/x"]))
     assert "speak:=true" in spoken["display"] and "speech_dir:=/tmp/x" in spoken["display"]
+
+
+def test_display_node_in_process_shows_the_topics_and_publishes_questions(tmp_path: Path,
+                                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    import asyncio
+    import json
+    import threading
+    import urllib.request
+
+    import aiohttp
+    from rclpy.parameter import Parameter
+    from test_ros_support import domain_id
+
+    from oeg_ros.protocol import messages
+    from oeg_ros.ros.display import Display
+
+    monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "ros_log"))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rec = Recorder(domain_id())
+    node = Display(context=rec.ctx, parameter_overrides=[Parameter("port", value=0)])
+    rec.executor.add_node(node)
+    try:
+        step = {"index": 0, "action": "go", "args": ["a", "b"]}
+        plan = {"plan_id": "r-1", "steps": [step], "cost": 1, "prefix": []}
+        rec.spin_until(lambda: rec.node.count_subscribers("/explanation") >= 2, 30, "the display's subscriptions")
+        rec.publish("/plan", messages.encode("plan", plan))
+        rec.publish("/plan_step", messages.encode("plan_step", {"plan_id": "r-1", "step": step,
+                                                                "status": "EXECUTING", "explained": True}))
+        rec.publish("/explanation", "not json")  # dropped and counted; the display keeps serving
+
+        def state() -> dict[str, Any]:
+            with urllib.request.urlopen(f"{node.url}state", timeout=5) as resp:
+                return json.loads(resp.read())
+
+        rec.spin_until(lambda: state()["plan_id"] == "r-1", 30, "the plan on the page")
+        assert state()["status"] == {}, "a step that says it was explained waits for its explanation"
+        rec.publish("/explanation", messages.encode("explanation", {
+            "plan_id": "r-1", "step": step, "changes": [{"kind": "init", "action": None, "atom": "(at a)",
+                                                         "change": "add"}],
+            "sentence": "Before I go from a to b: at the start, a is at.", "strategy": "oeg", "minimal": True}))
+        rec.spin_until(lambda: state()["status"] == {"0": "EXECUTING"}, 30, "the step shown after its explanation")
+        assert [h["type"] for h in state()["history"]] == ["explanation"]
+
+        replies: list[dict[str, Any]] = []
+
+        async def ask() -> None:
+            async with aiohttp.ClientSession() as s, s.ws_connect(f"{node.url}ws") as ws:
+                await ws.receive_json()  # the snapshot
+                await ws.send_str(json.dumps({"type": "question", "plan_id": "r-1", "step": 0}))
+                replies.append(await ws.receive_json(timeout=10))
+                await ws.send_str(json.dumps({"type": "question", "plan_id": "r-1", "step": -3}))
+                replies.append(await ws.receive_json(timeout=10))
+
+        asker = threading.Thread(target=lambda: asyncio.run(ask()))
+        asker.start()
+        rec.spin_until(lambda: bool(rec.of("/human/question")) and not asker.is_alive(), 30, "the question")
+        assert rec.of("/human/question") == [{"plan_id": "r-1", "step": 0}]
+        assert [r["type"] for r in replies] == ["asked", "error"]
+        assert node.server.rejected == 1
+        rec.spin_until(lambda: rec.diag.get("display", {}).get("invalid") == "1", 30, "the bad message counted")
+    finally:
+        node.close()
+        node.destroy_node()
+        rec.close()
