@@ -74,3 +74,12 @@ def test_without_explanations_the_explainer_does_not_claim_a_step_was_expected(p
     s.start_plan("run-1", (), PLAN)
     s.clear("run-1", 0)
     assert answer(s, "run-1", 0).about is About.UNKNOWN and answer(s, "run-1", 3).about is About.UNKNOWN
+
+
+def test_future_step_the_planner_has_not_decided_is_unknown(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    from test_ros_support import timeout_backend
+
+    s = session(pair, backend=timeout_backend)
+    s.start_plan("run-1", (), PLAN)  # the planner times out: there is no schedule yet
+    a = answer(s, "run-1", 3)
+    assert a.about is About.UNKNOWN and "not worked that out yet" in a.sentence

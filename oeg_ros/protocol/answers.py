@@ -80,15 +80,34 @@ def answer(state: Session, plan_id: str, index: int) -> Answer:
             return answered(About.EXPLAINED, changes, f"Why {what}? I told you before it: {_tail(because)}")
         return answered(About.EXPECTED, (), f"Why {what}? It is what you would have done too: with what you knew "
                         "by then, it was a step of a best plan, so it needed no explanation.")
-    if state.schedule is None:
-        return answered(About.UNKNOWN, (), f"Why {what}? I have not worked that out yet (the planner did not "
-                        "answer in time); I will explain it before it runs if it needs it.")
-    coming = tuple(c for c in state.schedule.get(index, ()) if c not in state.known)
+    planned = _planned(state.schedule, index)
+    if planned is None:
+        return answered(About.UNKNOWN, (), f"Why {what}? I have not worked that out yet; I will explain it "
+                        "before it runs if it needs it.")
+    coming = tuple(c for c in planned if c not in state.known)
     if coming:
         text = state.narrator.sentence(coming, step, plan)
         return answered(About.TO_EXPLAIN, coming, f"Why {what}? Just before it I will tell you: {_tail(text)}")
     return answered(About.NOT_EXPLAINED, (), f"Why {what}? It will need no explanation: with what I will have "
                     "told you by then, it is what you would do too.")
+
+
+def _planned(schedule: Any, index: int) -> tuple[Change, ...] | None:
+    """Return what is scheduled before step ``index``, or None when that is not decided yet.
+
+    Reads both forms of the explainer's schedule: a mapping computed up front
+    (None after a planner failure), and an anytime schedule that decides
+    steps in order (``decided(i)`` and ``at(i)``).
+    """
+    if schedule is None:
+        return None
+    decided = getattr(schedule, "decided", None)
+    if decided is not None:
+        if not decided(index):
+            return None
+        part = schedule.at(index)
+        return tuple(part.changes) if part is not None else ()
+    return tuple(schedule.get(index, ()))
 
 
 def _tail(sentence: str) -> str:
