@@ -86,10 +86,14 @@ def test_generic_sentences_on_ipc_domains_read_as_words(name: str, explained: di
         assert not re.search(r"\?\w", text), text
         assert "{" not in text and "}" not in text
         step = data["plan"][e["step"]] if e["step"] < len(data["plan"]) else None
-        lead = f"Before I {words(step['action'])}" if step else "Before I report that I am done"
-        assert text.startswith(lead), text
+        lead = text.split(":")[0]
+        named = re.findall(r"[\w-]+", lead)
+        assert lead.startswith("Before I "), text
         if step:
-            assert all(arg in text.split(":")[0] for arg in step["args"]), "the step's objects are named"
+            assert all(w in named for w in words(step["action"]).split()), f"the step's action: {text}"
+            assert all(arg in named for arg in step["args"]), f"the step's objects: {text}"
+        else:
+            assert lead == "Before I report that I am done"
         for j in e["features"]:
             change = Change.from_json(j)
             f = change.feature
@@ -130,3 +134,14 @@ def test_a_parameter_every_step_agrees_on_is_bound_to_its_object(explained: dict
     move = next(s for s in plan if s.action == "move")
     text = Narrator(robot).sentence([at_robby], move, plan)
     assert f"{next(iter(picks))} is at robby" in text, text
+
+
+def test_the_ends_of_a_move_and_what_the_robot_holds_read_as_english(explained: dict[str, Any]) -> None:
+    _, sat = explained["satellite"]
+    first = sat["explanations"][0]
+    step = sat["plan"][first["step"]]
+    assert step["action"] == "turn_to"  # turn_to(?s ?d_new ?d_prev): the new direction, then the old one
+    s, new, prev = step["args"]
+    assert first["text"].startswith(f"Before I turn {s} to {new} from {prev}:"), first["text"]
+    _, blocks = explained["blocks"]
+    assert "when I am holding the thing x" in blocks["explanations"][0]["text"]

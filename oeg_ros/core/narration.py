@@ -38,6 +38,7 @@ from oeg_ros.core.model import Atom, Model, Step
 
 _SLOT = re.compile(r"\{(\?[\w-]+|\d+)\}")
 _ORDINAL = {1: "other", 2: "third", 3: "further"}
+_DIRECTION = {"new": "to", "prev": "from", "previous": "from", "old": "from"}  # names of a move's two ends
 _PREPOSITIONS = frozenset({"from", "to", "into", "onto", "on", "in", "at", "with", "via", "off", "through", "toward"})
 
 
@@ -87,10 +88,18 @@ def _listing(items: Sequence[str]) -> str:
 
 
 def _preposition(param: str) -> str | None:
-    """Return the preposition a parameter is named after (``?loc-from``: "from"), if any."""
+    """Return the preposition a parameter is named after (``?loc-from``: "from"; ``?d_new``: "to"), if any."""
     tokens = words(param).split()
-    found = [t for t in tokens if t in _PREPOSITIONS]
+    found = [_DIRECTION.get(t, t) for t in tokens if t in _PREPOSITIONS or t in _DIRECTION]
     return found[-1] if found else None
+
+
+def _verb(action: str, placed: Sequence[str]) -> str:
+    """Return the action's words, less a final preposition that a parameter says ("turn to" + "to d1")."""
+    parts = words(action).split()
+    if len(parts) > 1 and parts[-1] in _PREPOSITIONS and any(p.split()[0] == parts[-1] for p in placed):
+        parts = parts[:-1]
+    return " ".join(parts)
 
 
 class Narrator:
@@ -164,7 +173,7 @@ class Narrator:
         for param, _ in schema.params:
             prep = _preposition(param)
             (placed.append(f"{prep} {binding[param]}") if prep else direct.append(binding[param]))
-        return " ".join([words(step.action), *([_listing(direct)] if direct else []), *placed])
+        return " ".join([_verb(step.action, placed), *([_listing(direct)] if direct else []), *placed])
 
     def action_ref(self, action: str, step: Step | None, atom: Atom | None = None, plan: Sequence[Step] = ()) -> str:
         """Name another action than the step's, with the objects (or nouns) the atom is about."""
@@ -183,7 +192,7 @@ class Narrator:
             return words(action)
         direct = [np(p) for p in about if not _preposition(p)]
         placed = [f"{_preposition(p)} {np(p)}" for p in about if _preposition(p)]
-        return " ".join([words(action), *([f"with {_listing(direct)}"] if direct else []), *placed])
+        return " ".join([_verb(action, placed), *([f"with {_listing(direct)}"] if direct else []), *placed])
 
     def _binding(self, action: str, step: Step | None, plan: Sequence[Step] = ()) -> dict[str, str]:
         schema = self.model.action(action)
@@ -222,7 +231,10 @@ class Narrator:
             if not args:
                 return f"{pred} holds"
             if len(args) == 1:
-                return f"{args[0]} is {_a(pred) if atom[0] in self._static_unary else pred}"
+                if atom[0] in self._static_unary:
+                    return f"{args[0]} is {_a(pred)}"
+                # "holding ?x" is what the robot is doing: "I am holding b" (first person, as the lead).
+                return f"I am {pred} {args[0]}" if pred.endswith("ing") and " " not in pred else f"{args[0]} is {pred}"
             return f"{pred}({', '.join(args)})"
 
         def fill(m: re.Match[str]) -> str:
