@@ -19,8 +19,10 @@ from conftest import (
     check_up_front,
     checking_oracle,
     close_oracle,
+    explicable_by_definition,
     parts_of,
     recorded_oracle,
+    reference_backend,
     show,
     shown,
 )
@@ -28,7 +30,9 @@ from conftest import (
 from oeg_ros import api
 from oeg_ros.core.explicability import Judge
 from oeg_ros.core.features import Change, apply_changes, delta
-from oeg_ros.core.strategies import Reconciler
+from oeg_ros.core.model import Model, State, forced_states
+from oeg_ros.core.oracle import Oracle, PlanResult
+from oeg_ros.core.strategies import Passed, Reconciler, SubExplanation
 
 PRE_UNLOCK = "add precondition unlock (has ?k)"
 PRE_ENTER = "add precondition enter (charged)"
@@ -103,6 +107,46 @@ def test_online_explanation_resumes_from_a_given_step_with_what_the_human_alread
     assert [(p.step, [show(c) for c in p.changes]) for p in tail] == [(2, [PRE_ENTER])]
     assert rec.online(given=rec.delta, start=0) == []
     assert_no_repeated_queries(oracle)
+
+
+@pytest.mark.parametrize("name", ["keys", "shortcut", "end-goal"])
+@pytest.mark.parametrize("strategy", ["oeg", "oeg-minimal"])
+def test_scan_gives_every_step_one_item_in_order_and_the_same_parts_as_the_batch(
+    scenario: Any, solve: Any, name: str, strategy: str
+) -> None:
+    full = solve(name, strategy)
+    pair = scenario(name)
+    rec = Reconciler(pair.robot, pair.human, full.plan, checking_oracle())
+    items = list(rec.scan(minimal=strategy == "oeg-minimal"))
+    assert [i.step for i in items] == list(range(len(full.plan) + 1))
+    assert [i for i in items if isinstance(i, SubExplanation)] == list(full.parts)
+    known: set[Change] = set()
+    for item in items:  # a step passed is explicable, by the definition, to the human of that moment
+        if isinstance(item, Passed):
+            assert explicable_by_definition(apply_changes(pair.human, known), full.plan, item.step), item
+        else:
+            known |= set(item.changes)
+
+
+def test_scan_decides_a_step_without_asking_about_any_later_state(scenario: Any, solve: Any) -> None:
+    # keys: e_1 is due at step 0 and e_2 at step 2. Deciding step j needs h* in
+    # s_j and s_j+1 only: nothing the robot has not reached yet may be asked.
+    pair = scenario("keys")
+    plan = solve("keys", "oeg").plan
+    asked: list[tuple[Model, State]] = []
+
+    def backend(model: Model, state: State, timeout: float) -> PlanResult:
+        asked.append((model, state))
+        return reference_backend(model, state, timeout)
+
+    rec = Reconciler(pair.robot, pair.human, plan, Oracle(backend, timeout=60.0))
+    asking = []  # the items that needed the planner
+    for item in rec.scan():
+        if asked:
+            asking.append(item.step)
+        assert all(state in forced_states(model, plan)[: item.step + 2] for model, state in asked), item
+        asked.clear()
+    assert len(asking) >= 2 and asking[-1] > 0  # the work is spread over the steps, not done up front
 
 
 def test_unknown_strategy_is_rejected(scenario: Any) -> None:

@@ -31,6 +31,16 @@ class SubExplanation:
 
 
 @dataclass(frozen=True)
+class Passed:
+    """Progress of the online scan: step ``step`` (0-based) needs no sub-explanation before it."""
+
+    step: int
+
+
+Progress = Passed | SubExplanation  # one item of Reconciler.scan per step
+
+
+@dataclass(frozen=True)
 class Result:
     strategy: str
     mode: Mode
@@ -121,16 +131,32 @@ class Reconciler:
         """Return the sub-explanations for steps ``start..n`` given E_{k-1} = ``given``.
 
         ``start`` is the first step not yet covered, so the explainer node can
-        resume mid-plan or after the human learned something elsewhere.
+        resume mid-plan or after the human learned something elsewhere. This
+        is the batch form of :meth:`scan`: the same parts, all at once.
+        """
+        return [p for p in self.scan(minimal, given, start) if isinstance(p, SubExplanation)]
+
+    def scan(
+        self, minimal: bool = False, given: Iterable[Change] = (), start: int = 0
+    ) -> Iterator[Progress]:
+        """Yield the online strategy's progress step by step, as soon as each piece is known.
+
+        ``Passed(j)``: step j needs no sub-explanation (it is explicable in the
+        human model of that moment); a :class:`SubExplanation` e_k: step t_k
+        needs it. Every step from ``start`` to the end gets exactly one of the
+        two, in order, so a consumer may clear step j as soon as it has seen
+        j's item: the anytime explainer lets the robot move while the rest is
+        searched. Each item costs only the work of its own step.
         """
         known: Changes = frozenset(given)
-        parts: list[SubExplanation] = []
-        lo = start
-        while True:
-            t = self.judge.first_inexplicable(self.model(known), lo)
-            if t is None:
-                return parts
-            self._progress(f"step {t} not explicable; searching e_{len(parts) + 1}")
+        found = 0
+        lo = start  # the first step after t_{k-1}: e_k must keep lo..t_k explicable
+        for t in range(start, len(self.plan) + 1):
+            if self.judge.explicable(self.model(known), t):
+                yield Passed(t)
+                continue
+            found += 1
+            self._progress(f"step {t} not explicable; searching e_{found}")
             rest = [c for c in self.relevant if c not in known]
             action = self.plan[t].action if t < len(self.plan) else None
             if minimal:
@@ -143,9 +169,9 @@ class Reconciler:
                 # the planner return the robot's step: say everything left.
                 self._progress(f"no subset makes step {t} explicable; giving all {len(rest)} remaining")
                 e = frozenset(rest)
-                parts.append(SubExplanation(t, sort_changes(e, action), minimal=False))
+                yield SubExplanation(t, sort_changes(e, action), minimal=False)
             else:
-                parts.append(SubExplanation(t, sort_changes(e, action)))
+                yield SubExplanation(t, sort_changes(e, action))
             known |= e
             lo = t + 1
 
