@@ -122,8 +122,8 @@ def test_human_model_update_makes_a_later_explanation_unnecessary(pair: tuple[An
 def test_planner_timeout_clears_the_step_with_a_complete_fallback_not_minimal(pair: tuple[Any, Any]) -> None:
     s = session(pair, backend=timeout_backend)
     s.start_plan("run-1", (), PLAN)
-    assert s.schedule is None and s.timeouts == 1
     given = run_plan(s, "run-1")
+    assert s.timeouts == 1 and "timed out" in s.failure
     # No difference touches calibrate, so all that remain are given at once; nothing is left after.
     assert sorted(given) == [0] and not given[0].minimal
     assert set(given[0].changes) == set(delta(*pair))
@@ -195,3 +195,82 @@ def test_observer_hears_an_explanation_at_its_step_not_when_it_arrives(pair: tup
 def test_tiny_scenario_files_are_written(tmp_path: Path) -> None:
     files = write_tiny(tmp_path)
     assert all(Path(p).is_file() for p in files.values())
+
+
+# -- anytime: a step is cleared as soon as the scan has decided it --------------------------
+
+
+def test_nothing_is_computed_before_work_and_a_waiting_step_is_cleared_by_the_work_that_decides_it(
+    pair: tuple[Any, Any]
+) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    assert s.oracle.stats.planner_calls == 0 and s.pending("run-1", 0) is None  # PENDING 0 waits
+    worked = s.work()
+    assert [c.index for c in worked.clearances] == [0] and worked.clearances[0].explanation is not None
+    assert s.schedule.scanned == 1  # e_1 is given; nothing about step 1 was decided yet
+
+
+def test_each_work_call_decides_one_step_and_a_decided_step_is_cleared_without_a_planner_call(
+    pair: tuple[Any, Any]
+) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    for k in range(s.n + 1):
+        s.work()
+        assert s.schedule.scanned == k + 1
+    assert not s.has_work() and s.schedule.done
+    calls = s.oracle.stats.planner_calls
+    given = run_plan(s, "run-1")
+    assert sorted(given) == [0, 3] and s.oracle.stats.planner_calls == calls
+
+
+def test_step_0_is_cleared_after_less_planner_work_than_the_whole_schedule_takes(pair: tuple[Any, Any]) -> None:
+    batch = session(pair)
+    batch.start_plan("run-1", (), PLAN)
+    while batch.has_work():
+        batch.work()
+    total = batch.oracle.stats.planner_calls
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    s.clear("run-1", 0)
+    assert 0 < s.oracle.stats.planner_calls < total
+
+
+def test_the_anytime_schedule_gives_exactly_the_batch_strategy_s_parts(pair: tuple[Any, Any]) -> None:
+    for strategy in ("oeg", "oeg-minimal", "mce", "mme"):
+        s = session(pair, strategy)
+        s.start_plan("run-1", (), PLAN)
+        given = run_plan(s, "run-1")
+        batch = api.explain(pair[0], pair[1], strategy, Oracle(ucs_backend, timeout=5.0), PLAN).result
+        assert [(k, e.changes) for k, e in given.items()] == [(p.step, p.changes) for p in batch.parts], strategy
+
+
+def test_restarted_session_never_scans_the_steps_cleared_before_it_started(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    s.sync("run-1", 4, [])  # steps 0-3 ran (say, with a human who needed nothing)
+    assert s.schedule.scanned == 4 and s.oracle.stats.planner_calls == 0
+    assert sorted(run_plan(s, "run-1", 4)) == []
+
+
+def test_work_superseded_by_a_human_model_update_while_the_planner_ran_is_dropped(pair: tuple[Any, Any]) -> None:
+    s: Session | None = None
+    update = {"armed": False}
+
+    def backend(model: Any, state: Any, timeout: float) -> Any:
+        if update["armed"] and s is not None:  # the update arrives while this planner call runs
+            update["armed"] = False
+            s.learn("run-1", [BASE])
+        return ucs_backend(model, state, timeout)
+
+    s = session(pair, backend=backend)
+    s.start_plan("run-1", (), PLAN)
+    assert s.clear("run-1", 0).explanation is not None
+    update["armed"] = True
+    whats = []
+    while s.has_work() and "superseded" not in whats:
+        whats.append(s.work().what)
+    assert whats[-1] == "superseded" and not update["armed"]
+    assert BASE in s.known and s.schedule.at(3) is None
+    assert run_plan(s, "run-1", 1) == {}

@@ -2,10 +2,17 @@
 
 A :class:`Session` holds M^R, M^H and E, everything the human has been told
 or has learned so far (across plans: what was explained stays explained).
-For the current plan it holds the schedule of sub-explanations still to give
-and which steps were cleared. The explainer node turns messages into calls
-of :meth:`Session.start_plan`, :meth:`Session.sync`, :meth:`Session.clear`
-and :meth:`Session.learn`, and publishes what they return.
+For the current plan it holds the :class:`~oeg_ros.protocol.schedule.Schedule`
+(what is due where, how far the scan has got) and which steps were cleared.
+
+The session is *anytime*: :meth:`Session.start_plan` computes nothing; the
+explicability scan (:meth:`Reconciler.scan`) advances one step per
+:meth:`Session.work` call, which the explainer node runs on its own thread
+while the robot moves. A PENDING step (:meth:`Session.pending`) is cleared at
+once when the scan has decided it, else as soon as a later :meth:`work` call
+does: the robot never waits for work on steps it has not reached. Every
+public method takes the session's lock; only the planner work inside
+:meth:`work` runs outside it, so a PENDING callback never waits on a planner.
 
 Indices are local to the current plan (0-based; ``len(steps)`` is the end of
 the plan). After a replan the plan message carries the executed prefix, and
@@ -15,7 +22,8 @@ the prefix happen, so explicability is judged from where it left the world.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+import threading
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +33,7 @@ from oeg_ros.core.features import Change, apply_changes, delta, mentions
 from oeg_ros.core.model import Model, Step, validate
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.core.strategies import STRATEGIES, Reconciler, sort_changes
+from oeg_ros.core.strategies import STRATEGIES, Passed, Progress, Reconciler, SubExplanation, sort_changes
 from oeg_ros.protocol.messages import (
     DuplicateMessage,
     MessageError,
@@ -35,9 +43,11 @@ from oeg_ros.protocol.messages import (
     is_older,
     step_json,
 )
+from oeg_ros.protocol.schedule import Schedule
 
 # The explainer also runs without explaining ("none"), to show what would surprise.
 NODE_STRATEGIES = (*STRATEGIES, "none")
+ONLINE = ("oeg", "oeg-minimal")  # the strategies that explain step by step (the others: once, before step 0)
 Log = Callable[[str, str], None]
 
 
@@ -88,8 +98,25 @@ class Clearance:
         return out
 
 
+@dataclass(frozen=True)
+class Worked:
+    """What one :meth:`Session.work` call did: the steps it cleared (to publish) and what it decided."""
+
+    clearances: tuple[Clearance, ...] = ()
+    what: str = ""
+
+
+@dataclass
+class _Scan:
+    """The iterator feeding the schedule, with where it started and what it took as known."""
+
+    items: Iterator[Progress]
+    start: int
+    given: frozenset[Change]
+
+
 class Session:
-    """E_{k-1} and the schedule of the current plan, for one explainer process."""
+    """E_{k-1}, the current plan and its schedule, for one explainer process (thread-safe)."""
 
     def __init__(
         self,
@@ -115,15 +142,15 @@ class Session:
         self.given: dict[int, Explanation] = {}
         self.earlier: dict[int, tuple[Change, ...]] = {}  # steps explained by an earlier explainer
         self.cleared: set[int] = set()
-        self.schedule: dict[int, tuple[Change, ...]] | None = {}
-        # Scheduled steps whose explanation is the complete fallback (no subset
-        # qualified, possible in explicability mode "plan"): sent as not minimal.
-        self.not_minimal: set[int] = set()
-        self.failure: str | None = None  # why there is no schedule (planner timeout or error)
+        self.schedule = Schedule()
         self.broken: str | None = None  # why the current plan cannot be explained at all
         self.timeouts = 0
         self.planner_errors = 0
         self._rec: Reconciler | None = None
+        self._scan: _Scan | None = None
+        self._waiting: int | None = None  # the PENDING step the scan has not decided yet
+        self._failed_at: dict[int, str] = {}  # steps given a fallback, and why
+        self._lock = threading.RLock()
         self._log: Log = log or (lambda _level, _msg: None)
 
     # -- plan lifecycle --------------------------------------------------------
@@ -131,69 +158,153 @@ class Session:
     def n(self) -> int:
         return len(self.steps)
 
+    @property
+    def failure(self) -> str:
+        """Why the last scan stopped early (a planner timeout or error); "" when it did not."""
+        return self.schedule.failure
+
     def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
-        """Adopt a new plan and compute its whole sequence of sub-explanations."""
-        if plan_id == self.plan_id:
-            raise DuplicateMessage(f"plan {plan_id} is already the current plan")
-        if self.is_stale(plan_id):
-            raise StaleMessage(f"plan {plan_id} was replaced already")
-        if self.plan_id is not None:
-            self.retired.add(self.plan_id)
-        self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
-        self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
-        full = self.prefix + self.steps
-        try:
-            v = validate(self.robot, full)
-        except PlanError as err:
-            v, self.broken = None, f"plan {plan_id} does not fit the robot model: {err}"
-        if v is not None and not v.valid:
-            self.broken = f"plan {plan_id} is not a valid plan of the explainer's robot model"
-        if self.broken:
-            self._rec, self.schedule = None, {}
-            self._log("error", self.broken + "; its steps are cleared without explanations")
-            return
-        self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode)
-        self._compute(0)
+        """Adopt a new plan; its scan starts with the next :meth:`work` call (nothing is computed here)."""
+        with self._lock:
+            if plan_id == self.plan_id:
+                raise DuplicateMessage(f"plan {plan_id} is already the current plan")
+            if self.is_stale(plan_id):
+                raise StaleMessage(f"plan {plan_id} was replaced already")
+            if self.plan_id is not None:
+                self.retired.add(self.plan_id)
+            self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
+            self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
+            self.schedule, self._waiting, self._failed_at = Schedule(self.n), None, {}
+            full = self.prefix + self.steps
+            try:
+                v = validate(self.robot, full)
+            except PlanError as err:
+                v, self.broken = None, f"plan {plan_id} does not fit the robot model: {err}"
+            if v is not None and not v.valid:
+                self.broken = f"plan {plan_id} is not a valid plan of the explainer's robot model"
+            if self.broken:
+                self._rec, self._scan, self.schedule = None, None, Schedule.complete(self.n)
+                self._log("error", self.broken + "; its steps are cleared without explanations")
+                return
+            self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode)
+            self._restart(0)
 
     def remaining(self) -> list[Change]:
         """Return the relevant differences the human has not been told yet."""
-        pool = self._rec.relevant if self._rec is not None else tuple(sorted(self.delta, key=lambda c: c.key))
-        return [c for c in pool if c not in self.known]
+        with self._lock:
+            pool = self._rec.relevant if self._rec is not None else tuple(sorted(self.delta, key=lambda c: c.key))
+            return [c for c in pool if c not in self.known]
 
     def _next_index(self) -> int:
         return max(self.cleared) + 1 if self.cleared else 0
 
-    def _compute(self, start: int) -> None:
-        """(Re)compute the sub-explanations for local steps ``start..n`` from E as it stands."""
-        if self.strategy == "none" or self._rec is None or not self.remaining():
-            self.schedule, self.failure = {}, None
+    def _restart(self, start: int, given: Iterable[Change] | None = None) -> None:
+        """Start a new scan of local steps ``start..n`` from E as it stands (or ``given``)."""
+        known = frozenset(self.known if given is None else given)
+        self.schedule = self.schedule.restarted(start)
+        rec = self._rec
+        if self.strategy == "none" or rec is None or not [c for c in rec.relevant if c not in known]:
+            self.schedule, self._scan = Schedule.complete(self.n, self.schedule.due), None
             return
-        offset = len(self.prefix)
-        try:
-            if self.strategy in ("oeg", "oeg-minimal"):
-                parts = self._rec.online(
-                    minimal=self.strategy == "oeg-minimal", given=frozenset(self.known), start=offset + start
-                )
-                sched = {p.step - offset: p.changes for p in parts}
-                not_minimal = {p.step - offset for p in parts if not p.minimal}
-            elif start > 0 or self.given or self.earlier:
-                sched, not_minimal = {}, set()  # mce/mme: given once, up front, before step 0
+        if self.strategy in ONLINE:
+            items = self._online(rec, start, known)
+        elif start > 0 or self.given or self.earlier:
+            items = iter([Passed(k) for k in range(start, self.n + 1)])  # mce/mme: given once, before step 0
+        else:
+            items = self._up_front(rec, known)
+        self._scan = _Scan(items, start, known)
+
+    def _online(self, rec: Reconciler, start: int, known: frozenset[Change]) -> Iterator[Progress]:
+        offset = len(self.prefix)  # the core sees prefix + steps; the schedule, local steps
+        for item in rec.scan(minimal=self.strategy == "oeg-minimal", given=known, start=offset + start):
+            if isinstance(item, Passed):
+                yield Passed(item.step - offset)
             else:
-                rec = Reconciler(
-                    self.robot, apply_changes(self.human, self.known), self._rec.plan, self.oracle, self.mode
-                )
-                first = rec.run(self.strategy, 0).parts
-                sched = {0: first[0].changes} if first else {}
-                not_minimal = {0} if first and not first[0].minimal else set()
+                yield SubExplanation(item.step - offset, item.changes, item.minimal)
+
+    def _up_front(self, rec: Reconciler, known: frozenset[Change]) -> Iterator[Progress]:
+        whole = Reconciler(self.robot, apply_changes(self.human, known), rec.plan, self.oracle, self.mode)
+        parts = whole.run(self.strategy, 0).parts
+        if parts:
+            yield SubExplanation(0, parts[0].changes, parts[0].minimal)
+        yield from (Passed(k) for k in range(1 if parts else 0, self.n + 1))
+
+    # -- the scan ----------------------------------------------------------------
+    def has_work(self) -> bool:
+        with self._lock:
+            return self._scan is not None
+
+    def work(self) -> Worked:
+        """Advance the scan by one step (planner calls happen here, outside the lock); clear what it allows.
+
+        A scan superseded meanwhile (new plan, restart, update) is dropped
+        with whatever it found. A planner failure gives the failing step the
+        fallback explanation and the scan goes on from the next step.
+        """
+        with self._lock:
+            scan = self._scan
+        if scan is None:
+            return Worked()
+        error: PlannerError | None = None
+        item: Progress | None = None
+        try:
+            item = next(scan.items)
+        except StopIteration:
+            pass
         except PlannerError as err:
-            self.schedule, self.failure = None, str(err)
-            self.timeouts += int(err.timeout)
-            self.planner_errors += int(not err.timeout)
-            self._log("warn", f"planner failed while explaining plan {self.plan_id} from step {start}: {err}")
-            return
-        self.schedule, self.failure, self.not_minimal = sched, None, not_minimal
-        steps = ", ".join(str(i) for i in sorted(sched)) or "none"
-        self._log("info", f"plan {self.plan_id}: explanations before steps {steps} (from step {start})")
+            error = err
+        with self._lock:
+            if scan is not self._scan:
+                return Worked(what="superseded")
+            if error is not None:
+                what = self._failed(scan, error)
+            elif item is None:
+                self._scan, what = None, "scan complete"
+            else:
+                self.schedule = self.schedule.advanced(item)
+                what = self._took(item)
+            if self._scan is scan and self.schedule.done:
+                self._scan = None
+            return Worked(self._answer_waiting(), what)
+
+    def _took(self, item: Progress) -> str:
+        if isinstance(item, Passed):
+            return f"step {item.step} needs nothing"
+        changes = ", ".join(c.key for c in item.changes) or "nothing"
+        self._log("info", f"plan {self.plan_id}: before step {item.step}: {changes}")
+        return f"explanation before step {item.step}"
+
+    def _failed(self, scan: _Scan, err: PlannerError) -> str:
+        j = self.schedule.scanned
+        self.timeouts += int(err.timeout)
+        self.planner_errors += int(not err.timeout)
+        self._log("warn", f"planner failed while explaining plan {self.plan_id} at step {j}: {err}")
+        told = scan.given | self.schedule.told_between(scan.start, j)
+        fallback = self._fallback(j, told)
+        self.schedule = self.schedule.advanced(SubExplanation(j, fallback, minimal=False)).failed(str(err))
+        self._failed_at[j] = str(err)
+        if not self.schedule.done:
+            failure = self.schedule.failure
+            self._restart(j + 1, told | set(fallback))
+            self.schedule = self.schedule.failed(failure)
+        else:
+            self._scan = None
+        return f"planner failed at step {j}"
+
+    def _fallback(self, index: int, told: frozenset[Change]) -> tuple[Change, ...]:
+        """Return the differences not told yet that touch the step's action, or all not told yet."""
+        pool = self._rec.relevant if self._rec is not None else tuple(self.delta)
+        rest = [c for c in pool if c not in told]
+        action = self.steps[index].action if index < self.n else None
+        touching = [c for c in rest if mentions(c, action)]
+        return sort_changes(touching or rest, action)
+
+    def _answer_waiting(self) -> tuple[Clearance, ...]:
+        w = self._waiting
+        if w is None or not self.schedule.decided(w):
+            return ()
+        self._waiting = None
+        return (self._clear(w),)
 
     # -- requests ---------------------------------------------------------------
     def is_stale(self, plan_id: str) -> bool:
@@ -206,53 +317,82 @@ class Session:
             what = "an old" if self.is_stale(plan_id) else "an unknown"
             raise StaleMessage(f"message for {what} plan {plan_id} (current: {self.plan_id})")
 
+    def pending(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]] = ()) -> Clearance | None:
+        """Handle a PENDING announcement: adopt the executor's record, then clear the step if decided.
+
+        None means the scan has not decided the step yet; the :meth:`work`
+        call that decides it returns its clearance.
+        """
+        with self._lock:
+            self.sync(plan_id, index, record)
+            return self.request(plan_id, index)
+
     def sync(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]]) -> bool:
-        """Adopt what the executor says was explained before step ``index``; recompute if that is news.
+        """Adopt what the executor says was explained before step ``index``; rescan if that is news.
 
         The executor keeps a receipt of every explanation it heard or was
         cleared with, so an explainer restarted mid-plan learns E_{k-1} and
         the steps already cleared from the next announcement, and neither
         repeats nor skips one (even if it died between explaining a step and
-        clearing it).
+        clearing it). Steps cleared without this session are never scanned.
         """
-        self.check_plan(plan_id)
-        news = False
-        for rec in record:
-            changes = self._in_delta(changes_from_json(rec["changes"]), "executor record")
-            if rec["plan_id"] == plan_id and rec["index"] not in self.given and changes:
-                self.earlier.setdefault(rec["index"], tuple(changes))
-            for c in changes:
-                if c not in self.known:
-                    self.known.add(c)
-                    news = True
-        for i in range(min(index, self.n + 1)):
-            if i not in self.cleared:
-                self.cleared.add(i)
-                # A step cleared without us (restart, or the executor stopped waiting):
-                # if we meant to explain something there, the rest must be recomputed.
-                news = news or bool(self.schedule and self.schedule.get(i))
-        if news:
-            self._log("info", f"plan {plan_id}: resuming from step {index} with {len(self.known)} changes known")
-            self._compute(index)
-        return news
+        with self._lock:
+            self.check_plan(plan_id)
+            news = False
+            for rec in record:
+                changes = self._in_delta(changes_from_json(rec["changes"]), "executor record")
+                if rec["plan_id"] == plan_id and rec["index"] not in self.given and changes:
+                    self.earlier.setdefault(rec["index"], tuple(changes))
+                for c in changes:
+                    if c not in self.known:
+                        self.known.add(c)
+                        news = True
+            skipped = False
+            for i in range(min(index, self.n + 1)):
+                if i not in self.cleared:
+                    self.cleared.add(i)
+                    skipped = True
+                    # A step cleared without us (restart, or the executor stopped waiting):
+                    # if we meant to explain something there, the rest must be recomputed.
+                    news = news or self.schedule.at(i) is not None
+            if news:
+                self._log("info", f"plan {plan_id}: resuming from step {index} with {len(self.known)} changes known")
+            if (news or (skipped and not self.schedule.decided(index - 1))) and self.broken is None:
+                self._restart(index)  # (no skipped step is worth scanning)
+            return news
+
+    def request(self, plan_id: str, index: int) -> Clearance | None:
+        """Clear PENDING step ``index`` if the schedule has decided it; else note that it waits (None)."""
+        with self._lock:
+            self.check_plan(plan_id)
+            if index > self.n:
+                raise MessageError(f"step {index} is beyond the end of plan {plan_id} ({self.n} steps)")
+            if index in self.cleared:
+                raise DuplicateMessage(f"step {index} of plan {plan_id} is already cleared")
+            if not self.schedule.decided(index):
+                self._waiting = index
+                return None
+            return self._clear(index)
 
     def clear(self, plan_id: str, index: int) -> Clearance:
-        """Return what to publish for PENDING step ``index``: its sub-explanation (if any), then clearance."""
-        self.check_plan(plan_id)
-        if index > self.n:
-            raise MessageError(f"step {index} is beyond the end of plan {plan_id} ({self.n} steps)")
-        if index in self.cleared:
-            raise DuplicateMessage(f"step {index} of plan {plan_id} is already cleared")
+        """Clear step ``index``, doing in this thread the scan work it still needs (tests, batch use)."""
+        got = self.request(plan_id, index)
+        while got is None:
+            if not self.has_work():
+                raise RuntimeError(f"step {index} is undecided and no scan is running")  # a bug, not bad input
+            got = next((c for c in self.work().clearances if c.index == index), None)
+        return got
+
+    def _clear(self, index: int) -> Clearance:
+        plan_id = self.plan_id
+        assert plan_id is not None
         step = self.steps[index] if index < self.n else None
         message = self.broken or ""
-        if self.schedule is None:
-            self._compute(index)  # retry: the planner may answer this time
-        if self.schedule is None:
-            changes, minimal = self._fallback(step), False
-            message = f"planner failed ({self.failure}); fallback explanation, not minimal"
-        else:
-            changes = tuple(c for c in self.schedule.get(index, ()) if c not in self.known)
-            minimal = index not in self.not_minimal
+        part = self.schedule.at(index)
+        changes = tuple(c for c in part.changes if c not in self.known) if part is not None else ()
+        minimal = part is None or part.minimal
+        if index in self._failed_at:
+            message = f"planner failed ({self._failed_at[index]}); fallback explanation, not minimal"
         self.cleared.add(index)
         if not changes:
             return Clearance(plan_id, index, None, message, self.earlier.get(index, ()))
@@ -262,27 +402,21 @@ class Session:
         self.given[index] = expl
         return Clearance(plan_id, index, expl, message)
 
-    def _fallback(self, step: Step | None) -> tuple[Change, ...]:
-        """Return the remaining differences that touch the step's action, or all that remain."""
-        rest = self.remaining()
-        action = step.action if step is not None else None
-        touching = [c for c in rest if mentions(c, action)]
-        return sort_changes(touching or rest, action)
-
     def learn(self, plan_id: str, changes: Sequence[Change]) -> list[Change]:
-        """Apply changes the human learned elsewhere and recompute what is left of the plan."""
-        if self.is_stale(plan_id):
-            raise StaleMessage(f"human model update for the old plan {plan_id}")
-        relevant = self._in_delta(changes, "human model update")
-        if not relevant:
-            raise MessageError("human model update names no difference between the robot and human models")
-        fresh = [c for c in relevant if c not in self.known]
-        if not fresh:
-            raise DuplicateMessage("human model update tells nothing new")
-        self.known.update(fresh)
-        if self.plan_id is not None and self.broken is None:
-            self._compute(self._next_index())
-        return fresh
+        """Apply changes the human learned elsewhere and rescan what is left of the plan."""
+        with self._lock:
+            if self.is_stale(plan_id):
+                raise StaleMessage(f"human model update for the old plan {plan_id}")
+            relevant = self._in_delta(changes, "human model update")
+            if not relevant:
+                raise MessageError("human model update names no difference between the robot and human models")
+            fresh = [c for c in relevant if c not in self.known]
+            if not fresh:
+                raise DuplicateMessage("human model update tells nothing new")
+            self.known.update(fresh)
+            if self.plan_id is not None and self.broken is None:
+                self._restart(self._next_index())
+            return fresh
 
     def _in_delta(self, changes: Iterable[Change], what: str) -> list[Change]:
         out = []
@@ -292,7 +426,3 @@ class Session:
             else:
                 self._log("warn", f"{what}: {c.key} is not a difference between the models; ignored")
         return out
-
-    def explained(self) -> int:
-        """Return how many explanations were given for the current plan (in this process)."""
-        return len(self.given)
