@@ -23,6 +23,7 @@ the prefix happen, so explicability is judged from where it left the world.
 from __future__ import annotations
 
 import threading
+import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -245,13 +246,16 @@ class Session:
             scan = self._scan
         if scan is None:
             return Worked()
-        error: PlannerError | None = None
+        error: Exception | None = None
         item: Progress | None = None
         try:
             item = next(scan.items)
         except StopIteration:
             pass
         except PlannerError as err:
+            error = err
+        except Exception as err:  # noqa: BLE001 - a bug in the scan must not leave the robot waiting for ever
+            self._log("error", f"scan failed: {type(err).__name__}: {err}\n{traceback.format_exc()}")
             error = err
         with self._lock:
             if scan is not self._scan:
@@ -274,10 +278,11 @@ class Session:
         self._log("info", f"plan {self.plan_id}: before step {item.step}: {changes}")
         return f"explanation before step {item.step}"
 
-    def _failed(self, scan: _Scan, err: PlannerError) -> str:
+    def _failed(self, scan: _Scan, err: Exception) -> str:
         j = self.schedule.scanned
-        self.timeouts += int(err.timeout)
-        self.planner_errors += int(not err.timeout)
+        timeout = isinstance(err, PlannerError) and err.timeout
+        self.timeouts += int(timeout)
+        self.planner_errors += int(not timeout)
         self._log("warn", f"planner failed while explaining plan {self.plan_id} at step {j}: {err}")
         told = scan.given | self.schedule.told_between(scan.start, j)
         fallback = self._fallback(j, told)

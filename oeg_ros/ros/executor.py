@@ -6,6 +6,10 @@ before the step runs), then EXECUTING, then SUCCEEDED or FAILED. An injected
 failure leaves the world unchanged; the executor replans from the current
 state and publishes the new plan under a new plan_id, with the executed
 prefix so the other nodes know where the world stands.
+
+It also measures where it stood still (:class:`~oeg_ros.protocol.timing.StepClock`):
+first_clearance_s, waited_s and run_s on /diagnostics, and with
+``timeline_file`` every step event as a JSON line for ``oeg demo --timeline``.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from oeg_ros.core.model import Step, read_plan
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
+from oeg_ros.protocol.timing import EventLog, StepClock
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for
 
@@ -43,6 +48,7 @@ class RoverExecutor(JsonNode):
         self.fail_at_step = self.param("fail_at_step", -1, "inject a failure at this step of the first plan (-1 off)")
         self.min_subscribers = self.param("min_subscribers", 0, "start once /plan_step has this many subscribers")
         self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
+        timeline = self.param("timeline_file", "", "append every step event here as JSON lines (empty: off)")
         if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
             raise OegError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
         self.robot = api.load_pair(dom, prob)[0]
@@ -58,6 +64,8 @@ class RoverExecutor(JsonNode):
         # explaining a step and clearing it must not repeat the explanation once restarted.
         self.json_subscription("/explanation", self.on_explanation)
         self.run_id = messages.new_run_id()
+        self.clock = StepClock()
+        self.events = EventLog(timeline or None, "executor")
         self.record: list[dict[str, Any]] = []  # receipts: every explanation heard or cleared with, this run
         self.done = threading.Event()
         self.exit_code = 0
@@ -77,6 +85,16 @@ class RoverExecutor(JsonNode):
         with self._cond:
             self._cond.notify_all()
         self._thread.join(timeout=5.0)
+        self.events.close()
+
+    def _mark(self, kind: str, plan_id: str, index: int | None = None) -> None:
+        """Note a step event on the clock (and in the timeline file); figures go on /diagnostics."""
+        t = time.time()
+        self.clock.event(kind, plan_id, index, t)
+        self.events.write(kind, t, plan_id=plan_id, **({} if index is None else {"index": index}))
+        if kind != "announced":
+            for key, value in self.clock.figures().values().items():
+                self.diag.set(key, value)
 
     # -- clearances --------------------------------------------------------------
     def on_status(self, payload: dict[str, Any]) -> None:
@@ -130,11 +148,15 @@ class RoverExecutor(JsonNode):
             )
             self.diag.count("timeouts")
         elif got is not None:
+            self._mark("cleared", plan_id, index)
             self._receipt(plan_id, index, got["changes"])
         return got
 
     # -- the mission ------------------------------------------------------------------
     def _publish_step(self, plan_id: str, index: int, step: Step | None, status: str, **extra: Any) -> None:
+        if status != "PENDING" or not extra.get("attempt"):
+            kind = {"PENDING": "announced", "EXECUTING": "started", "SUCCEEDED": "finished"}
+            self._mark(kind.get(status, status.lower()), plan_id, index)
         payload = {"plan_id": plan_id, "step": messages.step_json(index, step), "status": status, **extra}
         self.pub_step(payload)
 
@@ -171,6 +193,7 @@ class RoverExecutor(JsonNode):
             plan_id = messages.plan_id_for(self.run_id, seq)
             with self._cond:
                 self._plan_id = plan_id
+            self._mark("plan", plan_id)
             self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason))
             self.get_logger().info(f"plan {plan_id}: {len(steps)} steps, cost {cost}")
             failed_at = None
@@ -193,7 +216,8 @@ class RoverExecutor(JsonNode):
                     executed.append(step)
                 self._publish_step(plan_id, index, step, "SUCCEEDED")
             if failed_at is None:
-                self.get_logger().info(f"plan {plan_id} complete")
+                self.get_logger().info(f"plan {plan_id} complete; {self.clock.figures().line()}")
+                self.diag.publish()
                 return
             steps, cost = api.robot_plan(self.oracle, self.robot.with_init(state), None)
             seq, replaces = seq + 1, plan_id

@@ -1,13 +1,21 @@
 """explainer: publish each sub-explanation on /explanation just before its step, then clear the step.
 
-All reasoning lives in :class:`oeg_ros.protocol.session.Session`; this node converts
-messages and runs the session on a worker thread, so a planner call never
-blocks a callback (nor, through a callback, the executor waiting on it).
+All reasoning lives in :class:`oeg_ros.protocol.session.Session`; this node
+converts messages. It is anytime: the session's scan runs on the node's own
+scan thread while the robot moves, one step per :meth:`Session.work` call,
+and the subscription callbacks answer PENDING steps from the schedule as it
+stands (under the session's lock), so no callback ever waits on a planner.
+A step the scan has not decided yet is cleared by the scan thread the moment
+it is. The scan has its own thread rather than a callback group because it
+must progress whatever executor the node is added to (the in-process tests
+spin all nodes in one single-threaded executor).
 """
 
 from __future__ import annotations
 
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -20,9 +28,10 @@ from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.session import NODE_STRATEGIES, Session
+from oeg_ros.protocol.session import NODE_STRATEGIES, Clearance, Session
+from oeg_ros.protocol.timing import EventLog
 from oeg_ros.resources import demo_dir
-from oeg_ros.ros.common import JsonNode, Worker, main_for
+from oeg_ros.ros.common import JsonNode, main_for
 
 
 class Explainer(JsonNode):
@@ -41,6 +50,8 @@ class Explainer(JsonNode):
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
         phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
                              "auto: the demo's phrases on the demo robot model, else generic")
+        timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
+                              "(empty: off; `oeg demo --timeline` draws them)")
         if mode not in MODES:
             raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
         if phrases == "auto":
@@ -48,19 +59,28 @@ class Explainer(JsonNode):
             phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         narrator = Narrator(robot, api.load_phrases(phrases or None))
-        self.session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
-                               log=self._log)
+        self.oracle = oracle or api.make_oracle(planner, timeout)
+        self.session = Session(robot, human, self.oracle, strategy, mode, narrator, log=self._log)
         self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
-        self.worker = Worker(self, "explainer-worker")
+        self.events = EventLog(timeline or None, "explainer")
         self._parked: dict[str, dict[str, Any]] = {}  # PENDING for a plan not received yet
-        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+        self._reported = {"timeouts": 0, "planner_errors": 0}
+        self._busy_s = 0.0
+        self._failure = ""
+        self._wake, self._stop = threading.Event(), threading.Event()
+        self.json_subscription("/plan", self._plan)
         self.json_subscription("/plan_step", self.on_step)
-        self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+        self.json_subscription("/human_model/update", self._update)
+        self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
+        self._scanner.start()
 
     def close(self) -> None:
-        self.worker.stop()
+        self._stop.set()
+        self._wake.set()
+        self._scanner.join(timeout=5.0)  # a planner call in flight ends with its own timeout
+        self.events.close()
 
     def _log(self, level: str, msg: str) -> None:
         # One call site per severity: rclpy refuses to change a call site's severity.
@@ -74,13 +94,15 @@ class Explainer(JsonNode):
 
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":
-            self.worker.put("/plan_step", self._pending, payload)
+            self._pending(payload)
 
-    # -- worker jobs -----------------------------------------------------------------
+    # -- callbacks: cheap, never a planner call -------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
         self.session.start_plan(plan_id, prefix, steps)
+        self.events.write("plan", time.time(), plan_id=plan_id)
+        self._wake.set()
         self._publish_counts()
         self._parked = {k: v for k, v in self._parked.items() if k == plan_id}
         parked = self._parked.pop(plan_id, None)
@@ -95,33 +117,75 @@ class Explainer(JsonNode):
             self._parked[plan_id] = payload  # its /plan is on the way (or we were just restarted)
             return
         if repeat and (s.is_stale(plan_id) or index in s.cleared):
-            return  # a re-announcement sent while we were still computing: already answered
-        s.sync(plan_id, index, payload.get("record", ()))
-        clearance = s.clear(plan_id, index)
+            return  # a re-announcement that crossed our clearance: already answered
+        try:
+            clearance = s.pending(plan_id, index, payload.get("record", ()))
+        except messages.DuplicateMessage:
+            if repeat:
+                return  # cleared by the scan thread just now
+            raise
+        self._wake.set()  # the record may have restarted the scan
+        if clearance is not None:
+            self._publish(clearance)
+
+    def _update(self, payload: dict[str, Any]) -> None:
+        fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
+        self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; the rest of the plan is rescanned")
+        self._wake.set()
+        self._publish_counts()
+
+    # -- the scan thread ----------------------------------------------------------------
+    def _scan_loop(self) -> None:
+        while not self._stop.is_set():
+            self._wake.clear()
+            if not self.session.has_work():
+                self._wake.wait(1.0)
+                continue
+            self.guard("scan", self._scan_once)
+
+    def _scan_once(self) -> None:
+        stats = self.oracle.stats
+        calls, t0 = stats.planner_calls, time.time()
+        worked = self.session.work()
+        t1 = time.time()
+        calls = stats.planner_calls - calls
+        if calls:
+            self._busy_s += t1 - t0
+        self.events.write("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
+                          plan_id=self.session.plan_id or "")
+        for clearance in worked.clearances:
+            self._publish(clearance)
+        self._publish_counts()
+
+    # -- publishing (either thread) ------------------------------------------------------------
+    def _publish(self, clearance: Clearance) -> None:
         expl = clearance.explanation
+        index, plan_id = clearance.index, clearance.plan_id
         if expl is not None:
             self.pub_explanation(expl.payload())
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self._publish_counts()
-        if expl is not None and not expl.minimal:
+        self.events.write("cleared", time.time(), plan_id=plan_id, index=index)
+        if expl is not None and not expl.minimal and clearance.message:
             self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
             self.diag.count("fallbacks")
             self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
-
-    def _update(self, payload: dict[str, Any]) -> None:
-        fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
-        self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; remaining plan recomputed")
         self._publish_counts()
 
     def _publish_counts(self) -> None:
         s = self.session
-        self.diag.counts["timeouts"] = s.timeouts
-        self.diag.set("planner_errors", s.planner_errors)
+        for key, now in (("timeouts", s.timeouts), ("planner_errors", s.planner_errors)):
+            if now > self._reported[key]:  # counted through Diagnostics, under its lock
+                self.diag.count(key, now - self._reported[key])
+                self._reported[key] = now
         self.diag.set("plan_id", s.plan_id or "")
         self.diag.set("known_changes", len(s.known))
-        if s.failure:
+        self.diag.set("scanned_steps", s.schedule.scanned)
+        self.diag.set("planner_calls", self.oracle.stats.planner_calls)
+        self.diag.set("planner_busy_s", f"{self._busy_s:.2f}")
+        if s.failure and s.failure != self._failure:  # once per failure: a fallback's report follows it
+            self._failure = s.failure
             self.diag.report(DiagnosticStatus.WARN, f"planner: {s.failure}")
         if s.broken:
             self.diag.report(DiagnosticStatus.ERROR, s.broken)

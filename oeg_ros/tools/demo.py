@@ -9,6 +9,7 @@ its own ROS_DOMAIN_ID with discovery limited to this machine, so two demos
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import random
 import re
@@ -25,6 +26,7 @@ from oeg_ros.core.errors import Exit
 from oeg_ros.core.explicability import MODES
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.session import NODE_STRATEGIES
+from oeg_ros.protocol.timing import StepClock, read_events
 from oeg_ros.resources import demo_dir
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
@@ -50,6 +52,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
     p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
+    p.add_argument("--timeline", default=None, metavar="FILE.png",
+                   help="draw when each step was announced, cleared, started and finished, and when the "
+                        "explainer's planner calls ran")
     p.set_defaults(func=run)
 
 
@@ -98,19 +103,22 @@ def demo_env(domain_id: int | None, log_dir: str) -> dict[str, str]:
     return env
 
 
-def commands(args: argparse.Namespace) -> dict[str, list[str]]:
+def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, list[str]]:
+    """Return each node's command line; with ``logs``, the explainer and executor keep event logs there."""
+    timeline = {name: str(logs / f"{name}.events") if logs else "" for name in ("explainer", "rover_executor")}
     models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
     human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
     planning = {"planner": args.planner, "planner_timeout_s": float(args.planner_timeout)}
     return {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
-             "phrases": "auto" if args.phrases is None else args.phrases}),
+             "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"]}),
         "mock_human": node_command("mock_human") + ros_args(
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
         "rover_executor": node_command("rover_executor") + ros_args(
             {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": 2}),
+             "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": 2,
+             "timeline_file": timeline["rover_executor"]}),
     }
 
 
@@ -129,7 +137,7 @@ class Demo:
     def start(self) -> None:
         # The executor waits until both others subscribe to /plan_step, so it starts last.
         hook = death_signal()  # the demo has no other thread yet, so a pre-exec hook is safe
-        for name, cmd in commands(self.args).items():
+        for name, cmd in commands(self.args, Path(self.tmp.name)).items():
             self.logs[name] = Path(self.tmp.name) / f"{name}.log"
             err = None if self.args.verbose else self.logs[name].open("w")
             out = subprocess.PIPE if name == "mock_human" else err
@@ -170,6 +178,10 @@ class Demo:
                 proc.kill()
                 proc.wait()
 
+    def events(self) -> list[dict[str, object]]:
+        """Return the explainer's and the executor's events of this run, in time order."""
+        return read_events(Path(self.tmp.name) / f"{name}.events" for name in ("explainer", "rover_executor"))
+
     def tail(self, name: str, lines: int = 5) -> str:
         path = self.logs.get(name)
         if path is None or not path.is_file():
@@ -190,8 +202,8 @@ def run(args: argparse.Namespace) -> int:
     if args.strategy == "none":
         print("  (no explanations: the human's surprises show what it would not have expected)", flush=True)
     else:
-        print("  (the explainer computes every sub-explanation before the first step; this can take a while)",
-              flush=True)
+        print("  (the explainer clears each step as soon as it has checked it; it searches ahead while the "
+              "robot moves)", flush=True)
     try:
         demo.start()
         dead = demo.wait()
@@ -211,6 +223,16 @@ def run(args: argparse.Namespace) -> int:
     if demo.summary is None:
         print("oeg demo: error: the mock human ended without a summary", file=sys.stderr)
         return Exit.FAILURE
+    events = demo.events()
+    print(StepClock.from_events(events).figures().line(), flush=True)
+    if args.timeline:
+        from oeg_ros.tools.timeline import draw
+
+        png = Path(args.timeline)
+        draw(png, events, f"oeg demo: strategy {args.strategy}, {Path(args.robot_problem).name}")
+        data = png.with_suffix(".jsonl")  # the events drawn, for a closer look
+        data.write_text("".join(json.dumps(e, sort_keys=True) + "\n" for e in events), encoding="utf-8")
+        print(f"oeg demo: timeline written to {png} (its events: {data})", file=sys.stderr)
     surprises = demo.summary[3]
     if surprises:
         print(f"oeg demo: the human was surprised {surprises} time(s)", file=sys.stderr)
