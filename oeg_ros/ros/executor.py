@@ -161,14 +161,21 @@ class RoverExecutor(JsonNode):
         self.pub_step(payload)
 
     def _wait_for_subscribers(self) -> None:
+        """Wait until /plan_step and /plan have ``min_subscribers`` readers (/plan too: the first
+        clearance should not wait for the explainer to discover the plan's publisher)."""
         if self.min_subscribers <= 0:
             return
         deadline = time.monotonic() + self.discovery_timeout
-        count = self.pub_step.publisher.get_subscription_count()  # type: ignore[attr-defined]
-        while count < self.min_subscribers and time.monotonic() < deadline and not self._stop.wait(0.05):
-            count = self.pub_step.publisher.get_subscription_count()  # type: ignore[attr-defined]
-        if count < self.min_subscribers:
-            self.get_logger().warning(f"only {count} of {self.min_subscribers} subscribers on /plan_step; starting")
+        pubs = [p.publisher for p in (self.pub_step, self.pub_plan)]  # type: ignore[attr-defined]
+
+        def count() -> int:
+            return min(p.get_subscription_count() for p in pubs)
+
+        while count() < self.min_subscribers and time.monotonic() < deadline and not self._stop.wait(0.05):
+            pass
+        if count() < self.min_subscribers:
+            self.get_logger().warning(f"only {count()} of {self.min_subscribers} subscribers on /plan_step "
+                                      "and /plan; starting")
 
     def _mission_guarded(self) -> None:
         try:

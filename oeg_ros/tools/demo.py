@@ -226,13 +226,14 @@ def run(args: argparse.Namespace) -> int:
     events = demo.events()
     print(StepClock.from_events(events).figures().line(), flush=True)
     if args.timeline:
-        from oeg_ros.tools.timeline import draw
+        from oeg_ros.tools.timeline import breakdown, draw
 
         png = Path(args.timeline)
         draw(png, events, f"oeg demo: strategy {args.strategy}, {Path(args.robot_problem).name}")
         data = png.with_suffix(".jsonl")  # the events drawn, for a closer look
         data.write_text("".join(json.dumps(e, sort_keys=True) + "\n" for e in events), encoding="utf-8")
         print(f"oeg demo: timeline written to {png} (its events: {data})", file=sys.stderr)
+        print(f"oeg demo: {breakdown(events)}", file=sys.stderr)
     surprises = demo.summary[3]
     if surprises:
         print(f"oeg demo: the human was surprised {surprises} time(s)", file=sys.stderr)

@@ -38,6 +38,31 @@ def rows(events: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, float]]]
     return out
 
 
+def breakdown(events: Sequence[dict[str, Any]]) -> str:
+    """Return where the first clearance's time went and how long the robot waited after step 0.
+
+    The explainer's work before step 0's clearance is what the first
+    clearance cannot avoid (the work due before step 0); the rest is start-up
+    and messaging. A wait after step 0 is the robot standing still mid-plan.
+    """
+    plans = [e for e in events if e.get("node") == "executor" and e["event"] == "plan"]
+    if not plans:
+        return "breakdown: no plan was published"
+    first = plans[0]["plan_id"]
+    step0 = dict((e["event"], e["t"]) for e in events
+                 if e.get("node") == "executor" and e.get("plan_id") == first and e.get("index") == 0)
+    cleared = [e["t"] for e in events if e.get("node") == "explainer" and e["event"] == "cleared"
+               and e.get("plan_id") == first and e.get("index") == 0]
+    until = cleared[0] if cleared else step0.get("started", float("inf"))
+    work = [e for e in events if e.get("node") == "explainer" and e["event"] == "work" and e["t"] < until]
+    busy = sum(min(e["t1"], until) - e["t"] for e in work)
+    calls = sum(e.get("planner_calls", 0) for e in work)
+    total = StepClock.from_events(events).figures()
+    wait0 = step0["started"] - step0["announced"] if {"started", "announced"} <= step0.keys() else 0.0
+    return (f"breakdown: explainer work before step 0's clearance {busy:.2f} s ({calls} planner calls); "
+            f"waited after step 0 {max(0.0, total.waited_s - wait0):.2f} s")
+
+
 def draw(path: Path, events: Sequence[dict[str, Any]], title: str = "") -> Timing:
     """Draw the timeline of one run into ``path`` (PNG); return the run's figures."""
     import matplotlib
