@@ -88,6 +88,10 @@ def test_with_oeg_every_explanation_arrives_before_its_step_and_nothing_surprise
     assert summary["steps"] == len(rec.of("/plan")[0]["steps"])
     verdicts = rec.of("/human/feedback", kind="verdict")
     assert len(verdicts) == summary["steps"] + 1 and all(v["explicable"] for v in verdicts)
+    # Where the robot waited, on /diagnostics from the executor.
+    rec.spin_until(lambda: "run_s" in rec.diag.get("rover_executor", {}), 30, "the executor's timing figures")
+    timing = {k: float(rec.diag["rover_executor"][k]) for k in ("first_clearance_s", "waited_s", "run_s")}
+    assert 0 < timing["first_clearance_s"] <= timing["run_s"] and 0 < timing["waited_s"] <= timing["run_s"]
 
 
 def test_without_explanations_the_human_is_surprised(run: Any) -> None:

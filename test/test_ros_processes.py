@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 from test_ros_support import Recorder, domain_id, ros_env, write_tiny
 
+from oeg_ros.resources import demo_dir
 from oeg_ros.tools.demo import node_command, ros_args
 
 pytestmark = pytest.mark.ros
@@ -101,11 +102,16 @@ def explained(rec: Recorder) -> list[tuple[str, int]]:
     return [(e["plan_id"], e["step"]["index"]) for e in rec.of("/explanation")]
 
 
-def test_demo_tells_the_story_end_to_end(tmp_path: Path) -> None:
-    env = ros_env(tmp_path / "ros_log", domain_id())
+def oeg_command() -> list[str]:
     oeg = Path(sys.executable).parent / "oeg"
-    cmd = [str(oeg) if oeg.is_file() else sys.executable, *([] if oeg.is_file() else ["-m", "oeg_ros"])]
-    demo = subprocess.Popen([*cmd, "demo", "--step-duration", "0", "--domain-id", env["ROS_DOMAIN_ID"]], env=env,
+    return [str(oeg)] if oeg.is_file() else [sys.executable, "-m", "oeg_ros"]
+
+
+def test_demo_tells_the_story_end_to_end_and_shows_where_the_robot_waited(tmp_path: Path) -> None:
+    env = ros_env(tmp_path / "ros_log", domain_id())
+    png = tmp_path / "timeline.png"
+    demo = subprocess.Popen([*oeg_command(), "demo", "--step-duration", "0", "--domain-id", env["ROS_DOMAIN_ID"],
+                             "--timeline", str(png)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         stdout, stderr = demo.communicate(timeout=600)
@@ -115,7 +121,7 @@ def test_demo_tells_the_story_end_to_end(tmp_path: Path) -> None:
     res = subprocess.CompletedProcess(demo.args, demo.returncode, stdout, stderr)
     out = res.stdout.splitlines()
     assert res.returncode == 0, res.stdout + res.stderr
-    m = re.fullmatch(r"summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)", out[-1])
+    m = re.fullmatch(r"summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)", out[-2])
     assert m, out[-5:]
     steps, explanations, features, surprises = map(int, m.groups())
     assert surprises == 0 and explanations >= 1 and features >= explanations
@@ -124,6 +130,48 @@ def test_demo_tells_the_story_end_to_end(tmp_path: Path) -> None:
     assert len(said) == explanations and len(ran) == steps + 1
     assert all("human: as expected" in out[i] for i in ran)
     assert all(any(j == i + 1 or (j > i and all(k in said for k in range(i + 1, j))) for j in ran) for i in said)
+    t = re.fullmatch(r"timing: first_clearance_s=([\d.]+) waited_s=([\d.]+) run_s=([\d.]+)", out[-1])
+    assert t, out[-1]
+    first, waited, run = map(float, t.groups())
+    assert 0 < first <= run and 0 < waited <= run  # step 0 waited for its clearance, within the run
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    events = [json.loads(line) for line in png.with_suffix(".jsonl").read_text().splitlines()]
+    started = sorted(e["index"] for e in events if e["node"] == "executor" and e["event"] == "started")
+    assert started == list(range(steps + 1))
+    assert any(e["node"] == "explainer" and e["event"] == "work" and e["planner_calls"] for e in events)
+
+
+@pytest.mark.parametrize("case", ["demo-oeg", "tiny-oeg-minimal"])
+def test_the_nodes_explain_exactly_what_oeg_explain_json_says(world: Any, case: str) -> None:
+    nodes, rec, files = world
+    scenario, strategy = case.split("-", 1)
+    if scenario == "demo":  # the nodes' defaults; the executor plans for itself
+        d = demo_dir()
+        models = {"robot_domain": str(d / "demo_robot_domain.pddl"), "robot_problem": str(d / "demo_problem.pddl"),
+                  "human_domain": str(d / "demo_human_domain.pddl")}
+        plan_file, phrases = "", ["--phrases", str(d / "demo_phrases.yaml")]
+    else:
+        models = {k: files[k] for k in ("robot_domain", "robot_problem", "human_domain")}
+        plan_file, phrases = files["plan_file"], []
+    nodes.start("explainer", **models, strategy=strategy)
+    nodes.start("mock_human", **models)
+    nodes.start("rover_executor", robot_domain=models["robot_domain"], robot_problem=models["robot_problem"],
+                plan_file=plan_file, step_duration_s=0.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S)
+    rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the summary")
+    (plan,) = rec.of("/plan")
+    text = "".join("(" + " ".join([s["action"], *s["args"]]) + ")\n" for s in plan["steps"])
+    (nodes.tmp / "robot.plan").write_text(text)
+    cli = subprocess.run([*oeg_command(), "explain", "--json", "--quiet", "--strategy", strategy,
+                          "--robot-domain", models["robot_domain"], "--robot-problem", models["robot_problem"],
+                          "--human-domain", models["human_domain"], "--plan", str(nodes.tmp / "robot.plan"),
+                          *phrases], env=nodes.env, capture_output=True, text=True, timeout=600)
+    assert cli.returncode == 0, cli.stderr
+    batch = json.loads(cli.stdout)
+    wire = rec.of("/explanation")
+    assert [(e["step"], e["features"], e["text"]) for e in batch["explanations"]] == [
+        (m["step"]["index"], m["changes"], m["sentence"]) for m in wire]
+    assert wire and all(m["strategy"] == strategy and m["minimal"] for m in wire)
+    assert rec.summaries()[-1]["surprises"] == 0 and rec.order_problems() == []
 
 
 def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> None:
