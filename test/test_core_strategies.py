@@ -32,7 +32,7 @@ from oeg_ros.core.explicability import Judge
 from oeg_ros.core.features import Change, apply_changes, delta
 from oeg_ros.core.model import Model, State, forced_states
 from oeg_ros.core.oracle import Oracle, PlanResult
-from oeg_ros.core.strategies import Passed, Reconciler, SubExplanation
+from oeg_ros.core.strategies import Cancelled, Passed, Reconciler, SubExplanation
 
 PRE_UNLOCK = "add precondition unlock (has ?k)"
 PRE_ENTER = "add precondition enter (charged)"
@@ -147,6 +147,14 @@ def test_scan_decides_a_step_without_asking_about_any_later_state(scenario: Any,
         assert all(state in forced_states(model, plan)[: item.step + 2] for model, state in asked), item
         asked.clear()
     assert len(asking) >= 2 and asking[-1] > 0  # the work is spread over the steps, not done up front
+
+
+def test_a_search_whose_answer_is_no_longer_wanted_stops_between_candidate_checks(scenario: Any) -> None:
+    pair = scenario("keys")  # step 0 needs e_1: a search over candidates
+    rec = Reconciler(pair.robot, pair.human, pair.plan, checking_oracle())
+    with pytest.raises(Cancelled):
+        next(rec.scan(cancelled=lambda: True))
+    assert isinstance(next(rec.scan(cancelled=lambda: False)), SubExplanation)
 
 
 def test_unknown_strategy_is_rejected(scenario: Any) -> None:

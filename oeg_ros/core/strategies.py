@@ -21,6 +21,10 @@ STRATEGIES = ("oeg", "oeg-minimal", "mce", "mme")
 Changes = frozenset[Change]
 
 
+class Cancelled(Exception):
+    """A search was abandoned because its answer is no longer wanted (raised between candidate checks)."""
+
+
 @dataclass(frozen=True)
 class SubExplanation:
     """e_k with the 0-based step it precedes (``len(plan)``: before reporting done)."""
@@ -73,6 +77,7 @@ class Reconciler:
         mode: Mode = Mode.TIE_ROBUST,
         progress: Callable[[str], None] | None = None,
         naive: bool = False,
+        cancelled: Callable[[], bool] | None = None,
     ) -> None:
         self.robot, self.human = robot, human
         self.plan = tuple(plan)
@@ -85,6 +90,9 @@ class Reconciler:
         self.relevant = tuple(c for c in self.delta if naive or not is_vacuous(c, robot, human))
         self._models: dict[Changes, Model] = {}
         self._progress = progress or (lambda _msg: None)
+        # Polled between candidate checks: the explainer abandons a search for
+        # a plan or human model that has been replaced (raises Cancelled).
+        self._cancelled = cancelled or (lambda: False)
 
     def model(self, changes: Iterable[Change]) -> Model:
         """Return M^H + changes, memoised."""
@@ -137,7 +145,8 @@ class Reconciler:
         return [p for p in self.scan(minimal, given, start) if isinstance(p, SubExplanation)]
 
     def scan(
-        self, minimal: bool = False, given: Iterable[Change] = (), start: int = 0
+        self, minimal: bool = False, given: Iterable[Change] = (), start: int = 0,
+        cancelled: Callable[[], bool] | None = None,
     ) -> Iterator[Progress]:
         """Yield the online strategy's progress step by step, as soon as each piece is known.
 
@@ -147,7 +156,10 @@ class Reconciler:
         two, in order, so a consumer may clear step j as soon as it has seen
         j's item: the anytime explainer lets the robot move while the rest is
         searched. Each item costs only the work of its own step.
+        ``cancelled`` (default: the reconciler's) is polled between candidate
+        checks; when it says so the scan raises :class:`Cancelled`.
         """
+        stop = cancelled or self._cancelled
         known: Changes = frozenset(given)
         found = 0
         lo = start  # the first step after t_{k-1}: e_k must keep lo..t_k explicable
@@ -162,8 +174,8 @@ class Reconciler:
             if minimal:
                 ok = self._explains_step(known, t)
             else:
-                ok = self._explains_prefix(known, rest, lo, t)
-            e = self._first(self._candidates(rest, action, 1), ok)
+                ok = self._explains_prefix(known, rest, lo, t, stop)
+            e = self._first(self._candidates(rest, action, 1), ok, stop)
             if e is None:
                 # Only possible in mode "plan", where M^R itself need not make
                 # the planner return the robot's step: say everything left.
@@ -179,16 +191,18 @@ class Reconciler:
         return lambda e: self.judge.explicable(self.model(known | e), t)
 
     def _explains_prefix(
-        self, known: Changes, rest: Sequence[Change], lo: int, t: int
+        self, known: Changes, rest: Sequence[Change], lo: int, t: int, stop: Callable[[], bool]
     ) -> Callable[[Changes], bool]:
+        def keeps(e: Changes, x: Changes) -> bool:
+            if stop():
+                raise Cancelled("search abandoned")
+            return self.judge.first_inexplicable(self.model(known | e | x), lo, t) is None
+
         def ok(e: Changes) -> bool:
             # Every model between M^H+E+e and M^R must keep steps lo..t
             # explicable, so later sub-explanations cannot undo this one.
             others = [c for c in rest if c not in e]
-            return all(
-                self.judge.first_inexplicable(self.model(known | e | x), lo, t) is None
-                for x in _subsets(others)
-            )
+            return all(keeps(e, x) for x in _subsets(others))
 
         return ok
 
@@ -202,15 +216,20 @@ class Reconciler:
             for cs in combos:
                 yield frozenset(cs)
 
-    def _first(self, candidates: Iterator[Changes], ok: Callable[[Changes], bool]) -> Changes | None:
+    def _first(
+        self, candidates: Iterator[Changes], ok: Callable[[Changes], bool], stop: Callable[[], bool] | None = None
+    ) -> Changes | None:
         """Return the first candidate that passes, checking ``jobs`` candidates at a time.
 
         None means none passed, which tie-robust semantics rules out (the
         full Δ always qualifies) but the paper-faithful mode does not.
         """
+        stop = stop or self._cancelled
         jobs = max(1, self.oracle.jobs)
         checked = 0
         while True:
+            if stop():
+                raise Cancelled("search abandoned")
             window = [c for _, c in zip(range(jobs), candidates)]
             if not window:
                 return None

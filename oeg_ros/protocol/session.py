@@ -34,7 +34,15 @@ from oeg_ros.core.features import Change, apply_changes, delta, mentions
 from oeg_ros.core.model import Model, Step, validate
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.core.strategies import STRATEGIES, Passed, Progress, Reconciler, SubExplanation, sort_changes
+from oeg_ros.core.strategies import (
+    STRATEGIES,
+    Cancelled,
+    Passed,
+    Progress,
+    Reconciler,
+    SubExplanation,
+    sort_changes,
+)
 from oeg_ros.protocol.messages import (
     DuplicateMessage,
     MessageError,
@@ -207,24 +215,32 @@ class Session:
         if self.strategy == "none" or rec is None or not [c for c in rec.relevant if c not in known]:
             self.schedule, self._scan = Schedule.complete(self.n, self.schedule.due), None
             return
+        scan = _Scan(iter(()), start, known)
+        cancelled = lambda: scan is not self._scan  # noqa: E731 - read without the lock: a reference swap
         if self.strategy in ONLINE:
-            items = self._online(rec, start, known)
+            scan.items = self._online(rec, start, known, cancelled)
         elif start > 0 or self.given or self.earlier:
-            items = iter([Passed(k) for k in range(start, self.n + 1)])  # mce/mme: given once, before step 0
+            scan.items = iter([Passed(k) for k in range(start, self.n + 1)])  # mce/mme: once, before step 0
         else:
-            items = self._up_front(rec, known)
-        self._scan = _Scan(items, start, known)
+            scan.items = self._up_front(rec, known, cancelled)
+        self._scan = scan
 
-    def _online(self, rec: Reconciler, start: int, known: frozenset[Change]) -> Iterator[Progress]:
+    def _online(
+        self, rec: Reconciler, start: int, known: frozenset[Change], cancelled: Callable[[], bool]
+    ) -> Iterator[Progress]:
         offset = len(self.prefix)  # the core sees prefix + steps; the schedule, local steps
-        for item in rec.scan(minimal=self.strategy == "oeg-minimal", given=known, start=offset + start):
+        minimal = self.strategy == "oeg-minimal"
+        for item in rec.scan(minimal=minimal, given=known, start=offset + start, cancelled=cancelled):
             if isinstance(item, Passed):
                 yield Passed(item.step - offset)
             else:
                 yield SubExplanation(item.step - offset, item.changes, item.minimal)
 
-    def _up_front(self, rec: Reconciler, known: frozenset[Change]) -> Iterator[Progress]:
-        whole = Reconciler(self.robot, apply_changes(self.human, known), rec.plan, self.oracle, self.mode)
+    def _up_front(
+        self, rec: Reconciler, known: frozenset[Change], cancelled: Callable[[], bool]
+    ) -> Iterator[Progress]:
+        whole = Reconciler(self.robot, apply_changes(self.human, known), rec.plan, self.oracle, self.mode,
+                           cancelled=cancelled)
         parts = whole.run(self.strategy, 0).parts
         if parts:
             yield SubExplanation(0, parts[0].changes, parts[0].minimal)
@@ -250,8 +266,8 @@ class Session:
         item: Progress | None = None
         try:
             item = next(scan.items)
-        except StopIteration:
-            pass
+        except (StopIteration, Cancelled):
+            pass  # a cancelled scan was superseded: the check below drops it
         except PlannerError as err:
             error = err
         except Exception as err:  # noqa: BLE001 - a bug in the scan must not leave the robot waiting for ever
