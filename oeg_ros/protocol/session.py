@@ -43,14 +43,13 @@ from oeg_ros.core.strategies import (
     SubExplanation,
     sort_changes,
 )
+from oeg_ros.protocol.clearance import Clearance, Explanation, Worked
 from oeg_ros.protocol.messages import (
     DuplicateMessage,
     MessageError,
     StaleMessage,
     changes_from_json,
-    changes_json,
     is_older,
-    step_json,
 )
 from oeg_ros.protocol.schedule import Schedule
 
@@ -58,61 +57,7 @@ from oeg_ros.protocol.schedule import Schedule
 NODE_STRATEGIES = (*STRATEGIES, "none")
 ONLINE = ("oeg", "oeg-minimal")  # the strategies that explain step by step (the others: once, before step 0)
 Log = Callable[[str, str], None]
-
-
-@dataclass(frozen=True)
-class Explanation:
-    """One sub-explanation as given on /explanation."""
-
-    plan_id: str
-    index: int
-    step: Step | None
-    changes: tuple[Change, ...]
-    sentence: str
-    strategy: str
-    minimal: bool
-
-    def payload(self) -> dict[str, Any]:
-        return {
-            "plan_id": self.plan_id,
-            "step": step_json(self.index, self.step),
-            "changes": changes_json(self.changes),
-            "sentence": self.sentence,
-            "strategy": self.strategy,
-            "minimal": self.minimal,
-        }
-
-
-@dataclass(frozen=True)
-class Clearance:
-    """The answer to a PENDING step: the explanation to publish first (if any), then the status."""
-
-    plan_id: str
-    index: int
-    explanation: Explanation | None
-    message: str = ""
-    earlier: tuple[Change, ...] = ()  # explained for this step before a restart: not said again
-
-    def status_payload(self) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "plan_id": self.plan_id,
-            "index": self.index,
-            "status": "CLEARED",
-            "changes": changes_json(self.explanation.changes if self.explanation else self.earlier),
-        }
-        if self.explanation is not None:
-            out["minimal"] = self.explanation.minimal
-        if self.message:
-            out["message"] = self.message[:1000]
-        return out
-
-
-@dataclass(frozen=True)
-class Worked:
-    """What one :meth:`Session.work` call did: the steps it cleared (to publish) and what it decided."""
-
-    clearances: tuple[Clearance, ...] = ()
-    what: str = ""
+__all__ = ["NODE_STRATEGIES", "Clearance", "Explanation", "Session", "Worked"]
 
 
 @dataclass
@@ -247,6 +192,11 @@ class Session:
         yield from (Passed(k) for k in range(1 if parts else 0, self.n + 1))
 
     # -- the scan ----------------------------------------------------------------
+    def stop(self) -> None:
+        """Abandon the current scan (shutting down): it stops at its next candidate check."""
+        with self._lock:
+            self._scan = None
+
     def has_work(self) -> bool:
         with self._lock:
             return self._scan is not None

@@ -78,6 +78,7 @@ class Explainer(JsonNode):
 
     def close(self) -> None:
         self._stop.set()
+        self.session.stop()
         self._wake.set()
         self._scanner.join(timeout=5.0)  # a planner call in flight ends with its own timeout
         self.events.close()
