@@ -67,7 +67,8 @@ def test_breakdown_separates_the_work_due_before_step_0_from_later_waits() -> No
                {"node": "explainer", "event": "cleared", "plan_id": "r-1", "index": 0, "t": 102.45},
                {"node": "explainer", "event": "work", "t": 102.5, "t1": 108.0, "planner_calls": 5}]
     assert breakdown(sorted(events, key=lambda e: e["t"])) == (
-        "breakdown: explainer work before step 0's clearance 1.80 s (2 planner calls); waited after step 0 3.00 s")
+        "breakdown: explainer work before step 0's clearance 1.80 s (2 planner calls); "
+        "waited after step 0 3.00 s (longest 3.00 s)")
 
 
 def test_timeline_is_drawn_as_a_png(tmp_path: Path) -> None:

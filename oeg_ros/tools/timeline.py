@@ -49,18 +49,22 @@ def breakdown(events: Sequence[dict[str, Any]]) -> str:
     if not plans:
         return "breakdown: no plan was published"
     first = plans[0]["plan_id"]
-    step0 = dict((e["event"], e["t"]) for e in events
-                 if e.get("node") == "executor" and e.get("plan_id") == first and e.get("index") == 0)
+    waits = {}  # (plan, step) -> seconds from its first announcement to its start
+    for label, times in rows(events):
+        if {"announced", "started"} <= times.keys():
+            waits[label] = times["started"] - times["announced"]
+    step0 = [e["t"] for e in events if e.get("node") == "executor" and e.get("plan_id") == first
+             and e.get("index") == 0 and e["event"] == "started"]
     cleared = [e["t"] for e in events if e.get("node") == "explainer" and e["event"] == "cleared"
                and e.get("plan_id") == first and e.get("index") == 0]
-    until = cleared[0] if cleared else step0.get("started", float("inf"))
+    until = cleared[0] if cleared else (step0[0] if step0 else float("inf"))
     work = [e for e in events if e.get("node") == "explainer" and e["event"] == "work" and e["t"] < until]
     busy = sum(min(e["t1"], until) - e["t"] for e in work)
     calls = sum(e.get("planner_calls", 0) for e in work)
-    total = StepClock.from_events(events).figures()
-    wait0 = step0["started"] - step0["announced"] if {"started", "announced"} <= step0.keys() else 0.0
+    first_label = next(iter(waits), None)
+    later = [w for label, w in waits.items() if label != first_label]
     return (f"breakdown: explainer work before step 0's clearance {busy:.2f} s ({calls} planner calls); "
-            f"waited after step 0 {max(0.0, total.waited_s - wait0):.2f} s")
+            f"waited after step 0 {sum(later):.2f} s (longest {max(later, default=0.0):.2f} s)")
 
 
 def draw(path: Path, events: Sequence[dict[str, Any]], title: str = "") -> Timing:
@@ -96,6 +100,7 @@ def draw(path: Path, events: Sequence[dict[str, Any]], title: str = "") -> Timin
         ax.axvline(s - t0, color="black", linewidth=0.8, linestyle="--")
     ax.set_yticks(range(len(labels)), labels, fontsize=7)
     ax.invert_yaxis()
+    ax.set_xlim(left=0)
     ax.set_xlabel("seconds since the plan was published")
     ax.grid(axis="x", alpha=0.3)
     ax.set_title(title + ("\n" if title else "") + timing.line(), fontsize=9)
