@@ -167,7 +167,7 @@ class Explainer(JsonNode):
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self.events.write("cleared", time.time(), plan_id=plan_id, index=index)
+        self.events.write("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
         if expl is not None and not expl.minimal and clearance.message:
             self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
             self.diag.count("fallbacks")

@@ -3,7 +3,8 @@
 One row per step (a replan's steps get rows of their own, labelled with the
 plan's number), time on the x axis from the first plan's publication: a red
 bar while the step was announced and waited for its clearance, a green bar
-while it ran, a dot at its clearance. The top row shows when the explainer's
+while it ran, a dot at its clearance (a star when an explanation came with
+it). The top row shows when the explainer's
 scan worked, dark where planner calls ran, so a wait lines up with the work
 it waited for. Matplotlib with the Agg backend (no display needed).
 """
@@ -16,11 +17,14 @@ from typing import Any
 
 from oeg_ros.protocol.timing import StepClock, Timing
 
-WAIT, RUN, CLEAR, WORK, CALLS = "#d62728", "#2ca02c", "#1f77b4", "#c7c7c7", "#7f7f7f"
+WAIT, RUN, CLEAR, WORK, CALLS, EXPLAINED = "#d62728", "#2ca02c", "#1f77b4", "#c7c7c7", "#7f7f7f", "#ff7f0e"
 
 
 def rows(events: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, float]]]:
-    """Return (label, {event: time}) per step in execution order, from the executor's events."""
+    """Return (label, {event: time}) per step in execution order, from the executor's events.
+
+    ``explained`` is set (to the time of the explanation) on steps the explainer explained.
+    """
     plans: list[str] = []
     steps: dict[tuple[str, int], dict[str, float]] = {}
     for e in events:
@@ -30,6 +34,11 @@ def rows(events: Sequence[dict[str, Any]]) -> list[tuple[str, dict[str, float]]]
             plans.append(e["plan_id"])
         elif "index" in e:
             steps.setdefault((e["plan_id"], e["index"]), {}).setdefault(e["event"], e["t"])
+    for e in events:
+        if e.get("node") == "explainer" and e["event"] == "cleared" and e.get("explained"):
+            key = (e.get("plan_id", ""), e.get("index", -1))
+            if key in steps:
+                steps[key]["explained"] = e["t"]
     out = []
     for (plan_id, index), times in steps.items():
         n = plans.index(plan_id) + 1 if plan_id in plans else 0
@@ -96,6 +105,8 @@ def draw(path: Path, events: Sequence[dict[str, Any]], title: str = "") -> Timin
             ax.barh(y, max(end - started, 0.02), left=started - t0, height=0.6, color=RUN, linewidth=0)
         if "cleared" in times:
             ax.plot(times["cleared"] - t0, y, "o", color=CLEAR, markersize=3)
+        if "explained" in times:
+            ax.plot(times["explained"] - t0, y, "*", color=EXPLAINED, markersize=9)
     for s in starts[1:]:
         ax.axvline(s - t0, color="black", linewidth=0.8, linestyle="--")
     ax.set_yticks(range(len(labels)), labels, fontsize=7)
@@ -108,7 +119,9 @@ def draw(path: Path, events: Sequence[dict[str, Any]], title: str = "") -> Timin
                        Patch(color=RUN, label="running"),
                        Patch(color=CALLS, label="explainer: scan with planner calls"),
                        Patch(color=WORK, label="explainer: scan, no planner call"),
-                       plt.Line2D([], [], marker="o", linestyle="", color=CLEAR, label="cleared")],
+                       plt.Line2D([], [], marker="o", linestyle="", color=CLEAR, label="cleared"),
+                       plt.Line2D([], [], marker="*", linestyle="", color=EXPLAINED, markersize=9,
+                                  label="explained, then cleared")],
               fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.savefig(path)
     plt.close(fig)
