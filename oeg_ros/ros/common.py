@@ -118,7 +118,7 @@ class JsonNode(Node):
         publish.publisher = pub  # type: ignore[attr-defined]
         return publish
 
-    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> None:
+    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> Any:
         """Subscribe: valid payloads go to ``handler``; bad ones are logged, counted and dropped."""
         schema = messages.TOPICS[topic]
 
@@ -130,7 +130,7 @@ class JsonNode(Node):
                 return
             self.guard(topic, handler, payload)
 
-        self.create_subscription(String, topic, callback, QOS[topic])
+        return self.create_subscription(String, topic, callback, QOS[topic])
 
     def drop(self, topic: str, err: MessageError) -> None:
         """Log and count a message that is dropped; the node keeps serving."""

@@ -59,7 +59,7 @@ class RoverExecutor(JsonNode):
 
         self.pub_plan = self.json_publisher("/plan")
         self.pub_step = self.json_publisher("/plan_step")
-        self.json_subscription("/explainer/status", self.on_status)
+        self.sub_status = self.json_subscription("/explainer/status", self.on_status)
         # What was said is recorded as soon as it is heard: an explainer that dies between
         # explaining a step and clearing it must not repeat the explanation once restarted.
         self.json_subscription("/explanation", self.on_explanation)
@@ -161,8 +161,8 @@ class RoverExecutor(JsonNode):
         self.pub_step(payload)
 
     def _wait_for_subscribers(self) -> None:
-        """Wait until /plan_step and /plan have ``min_subscribers`` readers (/plan too: the first
-        clearance should not wait for the explainer to discover the plan's publisher)."""
+        """Wait until /plan_step and /plan have ``min_subscribers`` readers and the explainer's clearances
+        can reach us: discovery then happens before the plan is published, not in the first clearance."""
         if self.min_subscribers <= 0:
             return
         deadline = time.monotonic() + self.discovery_timeout
@@ -171,11 +171,15 @@ class RoverExecutor(JsonNode):
         def count() -> int:
             return min(p.get_subscription_count() for p in pubs)
 
-        while count() < self.min_subscribers and time.monotonic() < deadline and not self._stop.wait(0.05):
+        def ready() -> bool:
+            explainer = not self.wait_for_explainer or self.sub_status.get_publisher_count() > 0
+            return count() >= self.min_subscribers and explainer
+
+        while not ready() and time.monotonic() < deadline and not self._stop.wait(0.05):
             pass
-        if count() < self.min_subscribers:
+        if not ready():
             self.get_logger().warning(f"only {count()} of {self.min_subscribers} subscribers on /plan_step "
-                                      "and /plan; starting")
+                                      "and /plan (or no explainer yet); starting")
 
     def _mission_guarded(self) -> None:
         try:

@@ -69,6 +69,7 @@ class Explainer(JsonNode):
         self._reported = {"timeouts": 0, "planner_errors": 0}
         self._busy_s = 0.0
         self._failure = ""
+        self._reporting = threading.RLock()  # both threads report; a failure goes out once, before its fallback
         self._wake, self._stop = threading.Event(), threading.Event()
         self.json_subscription("/plan", self._plan)
         self.json_subscription("/plan_step", self.on_step)
@@ -154,9 +155,9 @@ class Explainer(JsonNode):
             self._busy_s += t1 - t0
         self.events.write("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
                           plan_id=self.session.plan_id or "")
+        self._publish_counts()  # a planner failure is reported before the fallback it causes
         for clearance in worked.clearances:
             self._publish(clearance)
-        self._publish_counts()
 
     # -- publishing (either thread) ------------------------------------------------------------
     def _publish(self, clearance: Clearance) -> None:
@@ -168,13 +169,18 @@ class Explainer(JsonNode):
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
         self.events.write("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
-        if expl is not None and not expl.minimal and clearance.message:
-            self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
-            self.diag.count("fallbacks")
-            self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
-        self._publish_counts()
+        with self._reporting:
+            self._publish_counts()
+            if expl is not None and not expl.minimal and clearance.message:
+                self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
+                self.diag.count("fallbacks")
+                self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
 
     def _publish_counts(self) -> None:
+        with self._reporting:
+            self._count()
+
+    def _count(self) -> None:
         s = self.session
         for key, now in (("timeouts", s.timeouts), ("planner_errors", s.planner_errors)):
             if now > self._reported[key]:  # counted through Diagnostics, under its lock
