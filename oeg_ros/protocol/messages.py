@@ -75,6 +75,11 @@ def _validator(schema: str) -> Any:
     return cls(docs[schema], registry=registry)
 
 
+def prepare(schema: str) -> None:
+    """Build the schema's validator now (at node start-up), not when the first message must wait for it."""
+    _validator(schema)
+
+
 def validate(schema: str, payload: Any) -> None:
     """Raise MessageError naming the first violation unless ``payload`` matches ``schema``."""
     errors = sorted(_validator(schema).iter_errors(payload), key=lambda e: list(e.absolute_path))

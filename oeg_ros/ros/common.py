@@ -110,6 +110,7 @@ class JsonNode(Node):
     def json_publisher(self, topic: str) -> Callable[[dict[str, Any]], None]:
         """Return publish(payload): validate against the topic's schema, then send."""
         schema = messages.TOPICS[topic]
+        messages.prepare(schema)
         pub = self.create_publisher(String, topic, QOS[topic])
 
         def publish(payload: dict[str, Any]) -> None:
@@ -121,6 +122,7 @@ class JsonNode(Node):
     def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> Any:
         """Subscribe: valid payloads go to ``handler``; bad ones are logged, counted and dropped."""
         schema = messages.TOPICS[topic]
+        messages.prepare(schema)  # the first plan must not wait for jsonschema to load
 
         def callback(msg: String) -> None:
             try:
