@@ -268,3 +268,13 @@ def test_work_superseded_by_a_human_model_update_while_the_planner_ran_is_droppe
     assert whats[-1] == "superseded" and not update["armed"]
     assert BASE in s.known and s.schedule.at(3) is None
     assert run_plan(s, "run-1", 1) == {}
+
+
+def test_a_step_waiting_when_an_update_leaves_nothing_to_explain_is_ready_at_once(pair: tuple[Any, Any]) -> None:
+    s = session(pair)
+    s.start_plan("run-1", (), PLAN)
+    assert s.clear("run-1", 0).explanation is not None
+    assert s.pending("run-1", 1) is None and s.ready() == ()  # waits for the scan
+    s.learn("run-1", [BASE])  # the human now knows everything: no scan is needed
+    (clearance,) = s.ready()
+    assert clearance.index == 1 and clearance.explanation is None and not s.has_work()

@@ -270,6 +270,11 @@ class Session:
         touching = [c for c in rest if mentions(c, action)]
         return sort_changes(touching or rest, action)
 
+    def ready(self) -> tuple[Clearance, ...]:
+        """Return the clearance of the waiting step if it is decided now (e.g. an update left nothing to scan)."""
+        with self._lock:
+            return self._answer_waiting()
+
     def _answer_waiting(self) -> tuple[Clearance, ...]:
         w = self._waiting
         if w is None or not self.schedule.decided(w):

@@ -134,6 +134,8 @@ class Explainer(JsonNode):
         fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
         self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; the rest of the plan is rescanned")
         self._wake.set()
+        for clearance in self.session.ready():  # nothing left to scan: a waiting step need not wait
+            self._publish(clearance)
         self._publish_counts()
 
     # -- the scan thread ----------------------------------------------------------------
