@@ -1,8 +1,10 @@
 """What every oeg_ros node shares: QoS, JSON topics, parameters, diagnostics, a worker, main().
 
-Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`),
-hand the work to a :class:`Worker` thread and return, so no callback ever
-blocks an executor on a planner call.
+Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`)
+and either answer at once from ROS-free state (the explainer, whose planner
+work runs on its own scan thread) or hand the work to a :class:`Worker`
+thread (the mock human), so no callback ever blocks an executor on a
+planner call.
 """
 
 from __future__ import annotations
