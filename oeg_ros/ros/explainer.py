@@ -155,6 +155,7 @@ class Explainer(JsonNode):
         calls = stats.planner_calls - calls
         if calls:
             self._busy_s += t1 - t0
+            self.diag.set("last_planner_work", f"{t0:.3f}-{t1:.3f} s (epoch), {calls} planner calls: {worked.what}")
         self.events.write("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
                           plan_id=self.session.plan_id or "")
         self._publish_counts()  # a planner failure is reported before the fallback it causes
