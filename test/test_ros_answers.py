@@ -39,6 +39,8 @@ def test_step_that_needed_nothing_is_what_the_human_would_do_too(pair: tuple[Any
 
 def test_future_step_answer_says_what_will_be_said_then(pair: tuple[Any, Any]) -> None:  # noqa: F811
     s = cleared(pair, 1)
+    while s.has_work():  # let the explainer's scan decide the rest of the plan
+        s.work()
     ahead = answer(s, "run-1", 3)
     assert ahead.about is About.TO_EXPLAIN and ahead.changes == (BASE,)
     assert "Just before it I will tell you" in ahead.sentence
@@ -76,10 +78,8 @@ def test_without_explanations_the_explainer_does_not_claim_a_step_was_expected(p
     assert answer(s, "run-1", 0).about is About.UNKNOWN and answer(s, "run-1", 3).about is About.UNKNOWN
 
 
-def test_future_step_the_planner_has_not_decided_is_unknown(pair: tuple[Any, Any]) -> None:  # noqa: F811
-    from test_ros_support import timeout_backend
-
-    s = session(pair, backend=timeout_backend)
-    s.start_plan("run-1", (), PLAN)  # the planner times out: there is no schedule yet
+def test_future_step_the_scan_has_not_decided_yet_is_unknown(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = cleared(pair, 1)  # the anytime scan has decided steps 0..1 only: no planner call to answer
+    assert not s.schedule.decided(3)
     a = answer(s, "run-1", 3)
     assert a.about is About.UNKNOWN and "not worked that out yet" in a.sentence

@@ -12,7 +12,8 @@ apart (:func:`oeg_ros.protocol.messages.is_answer`):
   need nothing.
 
 Answering never calls a planner: it reads the explanations given and the
-schedule already computed, so a question never delays the robot.
+schedule as far as the explainer's scan has decided it (a step not decided
+yet is answered "unknown"), so a question never delays the robot.
 """
 
 from __future__ import annotations
@@ -59,6 +60,12 @@ class Answer:
 
 def answer(state: Session, plan_id: str, index: int) -> Answer:
     """Answer "Why step ``index``?" for the current plan; MessageError for a step it does not have."""
+    # The explainer's scan thread advances the schedule: read one consistent state of it.
+    with state._lock:  # noqa: SLF001 - the session's own lock, held only while reading
+        return _answer(state, plan_id, index)
+
+
+def _answer(state: Session, plan_id: str, index: int) -> Answer:
     state.check_plan(plan_id)
     n = len(state.steps)
     if index > n:
