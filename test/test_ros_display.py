@@ -103,7 +103,8 @@ def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
     browser.find_element(By.CSS_SELECTOR, "#step-1 button.why").click()
     wait_for(lambda: "what you would have done too" in browser.find_element(By.ID, "answer").text, 60,
              "the answer about a step that needed nothing")
-    rec.spin_until(lambda: len(rec.of("/explanation", kind="answer")) == 2, 30, "both answers on /explanation")
+    rec.spin_until(lambda: len(rec.of("/explanation", kind="answer")) == 2 and len(rec.of("/human/question")) == 2,
+                   30, "both questions and both answers")
     answers = rec.of("/explanation", kind="answer")
     assert [a["step"]["index"] for a in answers] == [3, 1] and [a["answer"] for a in answers] == ["explained",
                                                                                                "expected"]
