@@ -16,9 +16,9 @@ def test_targets_name_every_unfinished_run_and_every_problem_where_oeg_is_not_fa
         Row("p10", "mce", "tie-robust", "timeout", wall_s=600.0),
         Row("p08", "naive-min", "tie-robust", "timeout"),  # the naive run may time out: not a target
     ]
-    _print_targets(rows)
+    _print_targets(rows, ["p11 (no robot plan: timed out)"])
     out = capsys.readouterr().out
-    assert "every run finished: no: p10 mce (timeout)" in out
+    assert "every run finished: no: p10 mce (timeout), p11 (no robot plan: timed out)" in out
     assert "p08" not in out.split("every run finished")[1].splitlines()[0]
     assert "faster than the peer on every problem: no: p09 118.0/117 s" in out
     assert "p01" not in out

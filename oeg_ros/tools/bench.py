@@ -12,6 +12,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -181,6 +182,7 @@ def main(args: argparse.Namespace) -> int:
     mode = Mode(args.explicability)
     strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     rows: list[Row] = []
+    failed: list[str] = []  # problems where no strategy could run
     header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
               f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'cpu_s':>8}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
     if args.per_call:
@@ -194,6 +196,7 @@ def main(args: argparse.Namespace) -> int:
             plan, cost, robot_s = robot_call(robot, args.planner, args.timeout)
         except OegError as err:
             print(f"{name:<8}error: {err}", flush=True)
+            failed.append(f"{name} (no robot plan: {err})")
             continue
         if args.per_call:
             from oeg_ros.tools.bench_calls import per_call
@@ -219,16 +222,16 @@ def main(args: argparse.Namespace) -> int:
                   f"{ratio:>8.1f}{vs_peer}", flush=True)
     if args.naive:
         _print_ratios(rows)
-    _print_targets(rows)
+    _print_targets(rows, failed)
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
     return Exit.OK
 
 
-def _print_targets(rows: list[Row]) -> None:
+def _print_targets(rows: list[Row], failed: Sequence[str] = ()) -> None:
     """Say, per target of issue 8, whether this run meets it (x_peer is our wall time over the peer's)."""
     unfinished = [f"{r.problem} {r.strategy} ({r.status})" for r in rows
-                  if r.status != "ok" and r.strategy != "naive-min"]
+                  if r.status != "ok" and r.strategy != "naive-min"] + list(failed)
     slower = [f"{r.problem} {r.wall_s:.1f}/{PEER_S[r.problem]:g} s" for r in rows
               if r.strategy == "oeg" and r.problem in PEER_S and (r.status != "ok" or r.wall_s >= PEER_S[r.problem])]
     oeg = [r for r in rows if r.strategy == "oeg" and r.status == "ok"]
