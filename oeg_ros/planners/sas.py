@@ -6,13 +6,13 @@ oracle asks about many states of one model. The model is already in Python,
 so grounding it here (relaxed reachability from the state, then relevance)
 costs milliseconds, and the search binary can read the task on its stdin.
 
-Every fact becomes a binary variable (value 0 = the atom holds). The
-translator's multi-valued variables come from invariant synthesis, which
-assumes states reachable from the initial state; the oracle's states are
-forced (SEMANTICS.md: preconditions of the seen prefix are not checked), so
-they need not satisfy those invariants. Binary variables make no such
-assumption, and the search binary's own h^2 preprocessing is not used for
-the same reason.
+Every fact becomes a binary variable (value 0 = the atom holds): no
+invariant synthesis, so the task is ready in milliseconds and makes no
+assumption about which states are reachable (the oracle's states are forced,
+docs/semantics.md). That suits A*/LM-cut. Symbolic search needs the
+translator's multi-valued variables and mutexes, so :func:`to_pddl` writes
+the same model and state for the translator, which checks its invariants
+against that state itself (see :mod:`oeg_ros.planners.engines`).
 """
 
 from __future__ import annotations
