@@ -13,7 +13,8 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-jsonschema</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- unified-planning, up-fast-downward and up-symk come from PyPI (see requirements.txt) -->
+  <!-- unified-planning, up-fast-downward, up-symk, mcap, mcap-ros2-support, dask and distributed
+       come from PyPI (see requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -15,8 +15,12 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML"],
+    install_requires=[
+        "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML",
+        "mcap", "mcap-ros2-support", "dask", "distributed",
+    ],
     extras_require={"report": ["matplotlib"]},
     zip_safe=True,
     maintainer="oeg_ros developers",
@@ -31,6 +35,7 @@ setup(
             "rover_executor = oeg_ros.ros.executor:main",
             "explainer = oeg_ros.ros.explainer:main",
             "mock_human = oeg_ros.ros.mock_human:main",
+            "recorder = oeg_ros.ros.recorder:main",
         ],
     },
 )

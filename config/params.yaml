@@ -34,3 +34,9 @@ mock_human:
     planner_timeout_s: 60.0
     transcript: false           # print what the person experiences on stdout (oeg demo sets it)
     explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step
+
+recorder:
+  ros__parameters:
+    file: ""                    # MCAP file to write (required); oeg replay FILE prints its transcript
+    diagnostics: true           # also record /diagnostics
+    stop_on_summary: false      # finish the file and exit once the mock human's summary is recorded

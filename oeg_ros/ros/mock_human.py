@@ -18,7 +18,7 @@ from oeg_ros.core.errors import PlannerError, UsageError
 from oeg_ros.core.explicability import MODES
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
-from oeg_ros.protocol import messages
+from oeg_ros.protocol import messages, transcript
 from oeg_ros.protocol.observer import Observer, summary_line
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
@@ -81,12 +81,11 @@ class MockHuman(JsonNode):
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.observer.learn(messages.changes_from_json(payload["changes"]))
-        self.say(f"  (learned {len(fresh)} change(s) elsewhere)")
+        self.say(transcript.learned_line(len(fresh)))
 
     def _tell(self, notes: list[Any]) -> None:
         for note in notes:
-            tag = "" if note["minimal"] else "  [fallback: not minimal]"
-            self.say(f"  >> {note['sentence']}{tag}")
+            self.say(transcript.note_line(note))
 
     def _step(self, payload: dict[str, Any]) -> None:
         obs = self.observer
@@ -96,9 +95,7 @@ class MockHuman(JsonNode):
         was = obs.plan_id
         notes = obs.switch(plan_id)
         if obs.plan_id != was:
-            plan = self._plans.pop(plan_id, {})
-            why = f" (replanned: {plan['reason']})" if plan.get("reason") else ""
-            self.say(f"plan {plan_id}: {len(obs.steps)} steps, cost {plan.get('cost', '?')}{why}")
+            self.say(transcript.plan_line(plan_id, len(obs.steps), self._plans.pop(plan_id, {})))
         self._tell(notes)
         step = obs.step(index)
         if status == "EXECUTING":
@@ -112,11 +109,9 @@ class MockHuman(JsonNode):
                 self.get_logger().warning(f"cannot judge step {index}: {err}")
             self.pub_feedback({"kind": "verdict", "plan_id": plan_id, "step": payload["step"],
                                "explicable": verdict})
-            what = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}[verdict]
-            text = step.text() if step is not None else "done"
-            self.say(f"  {index:>3}. {text:<48} human: {what}")
+            self.say(transcript.step_line(index, step.text() if step is not None else "done", verdict))
         elif status == "FAILED":
-            self.say(f"       step {index} failed: {payload.get('message', '')}")
+            self.say(transcript.failed_line(index, payload.get("message", "")))
         elif status == "SUCCEEDED" and step is None:
             summary = obs.summary()
             self.summaries.append(summary)

@@ -1,4 +1,4 @@
-"""The ``oeg`` command: explain, features, plan, bench, report, demo."""
+"""The ``oeg`` command: explain, features, plan, bench, report, demo, replay."""
 
 from __future__ import annotations
 
@@ -115,9 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_args(pl)
     pl.set_defaults(func=cmd_plan)
 
-    from oeg_ros.tools import bench, demo, report
+    from oeg_ros.tools import bench, demo, replay, report
 
-    for tool in (bench, report, demo):
+    for tool in (bench, report, demo, replay):
         tool.add_parser(sub)
     return ap
 

@@ -28,7 +28,8 @@ from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.resources import demo_dir
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
-NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
+NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human", "recorder": "recorder"}
+RECORDER_WAIT_S = 30.0  # longest wait for the recorder to finish its file once the summary is out
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -48,6 +49,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--clearance-timeout", type=float, default=900.0,
                    help="longest wait of the executor for the explainer, per step")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
+    p.add_argument("--record", metavar="FILE.mcap", default=None,
+                   help="also record every oeg topic to this MCAP file (replay: oeg replay FILE.mcap)")
     p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
     p.set_defaults(func=run)
@@ -102,16 +105,21 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
     human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
     planning = {"planner": args.planner, "planner_timeout_s": float(args.planner_timeout)}
-    return {
+    cmds = {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
              "phrases": "auto" if args.phrases is None else args.phrases}),
         "mock_human": node_command("mock_human") + ros_args(
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
-        "rover_executor": node_command("rover_executor") + ros_args(
-            {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": 2}),
     }
+    if getattr(args, "record", None):
+        # Before the executor, which then waits for it too: the recording starts with the first step.
+        cmds["recorder"] = node_command("recorder") + ros_args(
+            {"file": str(Path(args.record).resolve()), "stop_on_summary": True})
+    cmds["rover_executor"] = node_command("rover_executor") + ros_args(
+        {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
+         "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": len(cmds)})
+    return cmds
 
 
 class Demo:
@@ -153,11 +161,22 @@ class Demo:
         deadline = time.monotonic() + self.args.run_timeout
         while not self.finished.wait(0.2):
             for name, proc in self.procs.items():
-                if proc.poll() is not None:
+                # The recorder ends by itself, with code 0, once it has recorded the summary.
+                if proc.poll() is not None and not (name == "recorder" and proc.returncode == 0):
                     return name
             if time.monotonic() > deadline:
                 return "timeout"
         return None
+
+    def wait_recorder(self) -> int | None:
+        """Wait (bounded) for the recorder to finish its file after the summary; return its exit code."""
+        proc = self.procs.get("recorder")
+        if proc is None:
+            return None
+        try:
+            return proc.wait(timeout=RECORDER_WAIT_S)
+        except subprocess.TimeoutExpired:
+            return None  # stop() ends it with SIGINT, which finishes the file too
 
     def stop(self) -> None:
         for proc in self.procs.values():
@@ -178,8 +197,9 @@ class Demo:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
-        print("oeg demo: error: --domain-id must be within 0..101 (the safe range on Linux)", file=sys.stderr)
+    # 0..232 is what ROS accepts on Linux; 102..232 can meet ephemeral ports, hence the random default's range.
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        print("oeg demo: error: --domain-id must be within 0..232 (the range ROS accepts on Linux)", file=sys.stderr)
         return Exit.USAGE
     demo = Demo(args)
     env = demo.env
@@ -207,6 +227,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"oeg demo: error: {dead} exited with code {code} before the plan finished:", file=sys.stderr)
         print(demo.tail(dead), file=sys.stderr)
         return int(code) if code else Exit.FAILURE
+    if args.record:
+        code = demo.wait_recorder()
+        if code not in (0, None):
+            demo.stop()
+            print(f"oeg demo: error: the recorder exited with code {code}:\n{demo.tail('recorder')}", file=sys.stderr)
+            return int(code)
     demo.stop()
     if demo.summary is None:
         print("oeg demo: error: the mock human ended without a summary", file=sys.stderr)

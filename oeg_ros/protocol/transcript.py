@@ -1,0 +1,94 @@
+"""The person's view of a run, as lines of text: what ``oeg demo`` prints and ``oeg replay`` prints again.
+
+The mock human prints these lines as it experiences the run; :func:`replay`
+rebuilds the same lines from a recording of the topics alone (the verdicts
+are on /human/feedback), so a recorded run reads as it was seen live.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from typing import Any
+
+from oeg_ros.protocol.messages import step_from_json
+from oeg_ros.protocol.observer import summary_line
+
+VERDICTS = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}
+
+
+def plan_line(plan_id: str, steps: int, plan: Mapping[str, Any]) -> str:
+    why = f" (replanned: {plan['reason']})" if plan.get("reason") else ""
+    return f"plan {plan_id}: {steps} steps, cost {plan.get('cost', '?')}{why}"
+
+
+def note_line(note: Mapping[str, Any]) -> str:
+    """One explanation as the person hears it (``note`` is the /explanation payload)."""
+    tag = "" if note["minimal"] else "  [fallback: not minimal]"
+    return f"  >> {note['sentence']}{tag}"
+
+
+def step_line(index: int, text: str, verdict: bool | None) -> str:
+    return f"  {index:>3}. {text:<48} human: {VERDICTS[verdict]}"
+
+
+def failed_line(index: int, message: str) -> str:
+    return f"       step {index} failed: {message}"
+
+
+def learned_line(n: int) -> str:
+    return f"  (learned {n} change(s) elsewhere)"
+
+
+def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
+    """Yield the transcript of a recorded run from its (topic, payload) messages in arrival order.
+
+    As the mock human does, an explanation is told when its step is
+    executed (not on arrival) and a plan is introduced by its first step;
+    each executed step shows the verdict the mock human published for it.
+    """
+    items = list(events)
+    verdicts = {
+        (p["plan_id"], p["step"]["index"]): p["explicable"]
+        for t, p in items if t == "/human/feedback" and p["kind"] == "verdict"
+    }
+    # Every explanation is published before its step is cleared, so the mock
+    # human has it (or waits for it) when the step runs, whichever subscriber
+    # happened to see it first; a recording is read ahead for the same reason.
+    notes: dict[tuple[str, int], Mapping[str, Any]] = {}
+    for t, p in items:
+        if t == "/explanation":
+            notes.setdefault((p["plan_id"], p["step"]["index"]), p)
+    plans: dict[str, Mapping[str, Any]] = {}
+    arrived: set[tuple[str, int]] = set()
+    told: set[tuple[str, int]] = set()
+    current: str | None = None
+
+    def tell(which: Callable[[tuple[str, int]], bool], among: Iterable[tuple[str, int]]) -> Iterator[str]:
+        for key in sorted(k for k in among if k not in told and which(k)):
+            told.add(key)
+            yield note_line(notes[key])
+
+    for topic, p in items:
+        if topic == "/plan":
+            plans.setdefault(p["plan_id"], p)
+        elif topic == "/explanation":
+            arrived.add((p["plan_id"], p["step"]["index"]))
+        elif topic == "/human_model/update":
+            yield learned_line(len(p["changes"]))
+        elif topic == "/human/feedback" and p["kind"] == "summary":
+            yield summary_line(p)
+        elif topic == "/plan_step" and p["status"] != "PENDING":
+            plan_id, index = p["plan_id"], p["step"]["index"]
+            if plan_id != current:
+                current = plan_id
+                plan = plans.get(plan_id, {})
+                yield plan_line(plan_id, len(plan.get("steps", ())), plan)
+                # What was heard for other plans is taken in when a new plan starts.
+                yield from tell(lambda k, cur=plan_id: k[0] != cur, set(arrived))
+            if p["status"] == "EXECUTING":
+                yield from tell(lambda k: k[0] == plan_id and k[1] <= index, notes)
+                step = step_from_json(p["step"])
+                text = step.text() if step is not None else "done"
+                yield step_line(index, text, verdicts.get((plan_id, index)))
+            elif p["status"] == "FAILED":
+                yield failed_line(index, p.get("message", ""))
