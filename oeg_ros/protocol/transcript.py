@@ -7,7 +7,7 @@ are on /human/feedback), so a recorded run reads as it was seen live.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
 from oeg_ros.protocol.messages import step_from_json
@@ -63,8 +63,8 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
     told: set[tuple[str, int]] = set()
     current: str | None = None
 
-    def tell(which: Callable[[tuple[str, int]], bool], among: Iterable[tuple[str, int]]) -> Iterator[str]:
-        for key in sorted(k for k in among if k not in told and which(k)):
+    def tell(keys: Iterable[tuple[str, int]]) -> Iterator[str]:
+        for key in sorted(k for k in keys if k not in told):
             told.add(key)
             yield note_line(notes[key])
 
@@ -76,7 +76,7 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
         elif topic == "/human_model/update":
             yield learned_line(len(p["changes"]))
         elif topic == "/human/feedback" and p["kind"] == "summary":
-            yield summary_line(p)
+            yield summary_line(dict(p))
         elif topic == "/plan_step" and p["status"] != "PENDING":
             plan_id, index = p["plan_id"], p["step"]["index"]
             if plan_id != current:
@@ -84,9 +84,9 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
                 plan = plans.get(plan_id, {})
                 yield plan_line(plan_id, len(plan.get("steps", ())), plan)
                 # What was heard for other plans is taken in when a new plan starts.
-                yield from tell(lambda k, cur=plan_id: k[0] != cur, set(arrived))
+                yield from tell([k for k in arrived if k[0] != plan_id])
             if p["status"] == "EXECUTING":
-                yield from tell(lambda k: k[0] == plan_id and k[1] <= index, notes)
+                yield from tell([k for k in notes if k[0] == plan_id and k[1] <= index])
                 step = step_from_json(p["step"])
                 text = step.text() if step is not None else "done"
                 yield step_line(index, text, verdicts.get((plan_id, index)))

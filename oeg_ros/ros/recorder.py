@@ -42,7 +42,8 @@ class Recorder(JsonNode):
         self.recording = Recording(path, topics)
         for topic, type_name in topics.items():
             qos = QOS.get(topic, DIAGNOSTICS_QOS)
-            self.create_subscription(TYPES[type_name], topic, self._writer(topic), qos, raw=True)
+            self.create_subscription(TYPES[type_name], topic, self._writer(topic), qos,  # type: ignore[arg-type]
+                                     raw=True)
         self.get_logger().info(f"recording {len(topics)} topics to {path}")
 
     def _writer(self, topic: str) -> Callable[[bytes, Any], None]:
