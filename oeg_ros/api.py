@@ -18,6 +18,7 @@ from oeg_ros.core.features import check_pair
 from oeg_ros.core.model import Model, Step, check_steps
 from oeg_ros.core.narration import Narrator, Phrases
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.pool import Pool
 from oeg_ros.core.strategies import Reconciler, Result
 
 PathLike = str | os.PathLike[str]
@@ -47,11 +48,19 @@ def make_oracle(
     jobs: int = 1,
     progress: Callable[[Any], None] | None = None,
     naive: bool = False,
+    pool: Pool | None = None,
 ) -> Oracle:
+    """Return an oracle whose planner calls run ``jobs`` at a time, locally or in ``pool`` (a cluster).
+
+    With a pool, as many candidate checks run at once as the pool has
+    workers, so every worker has a planner call to run.
+    """
     from oeg_ros.planners.pddl_io import UPBackend
 
+    if pool is not None:
+        jobs = pool.workers
     return Oracle(
-        UPBackend(planner, jobs),
+        UPBackend(planner, jobs, pool=pool),
         plan_backend=UPBackend(planner, 1, deterministic=True),
         timeout=timeout,
         jobs=jobs,

@@ -16,6 +16,7 @@ from typing import Any
 from oeg_ros.core.errors import ModelError, UsageError
 from oeg_ros.core.model import ActionSchema, Atom, Model, State, Step
 from oeg_ros.core.oracle import PlanResult, Status
+from oeg_ros.core.pool import Pool
 
 ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
 PLANNERS = tuple(ENGINES)  # the planner names every option and parameter accepts
@@ -165,10 +166,14 @@ class UPBackend:
     UP's expression manager is process-global and not thread-safe (and
     up-fast-downward builds expressions in the global environment), so
     parallel calls run in worker *processes*, one call at a time each;
-    with ``jobs == 1`` calls run in this process under a lock.
+    with ``jobs == 1`` calls run in this process under a lock. ``pool``
+    says where the worker processes are (:mod:`oeg_ros.planners.pools`: a
+    Dask cluster, say); by default this backend starts ``jobs`` local ones.
     """
 
-    def __init__(self, planner: str = "symk", jobs: int = 1, deterministic: bool = False) -> None:
+    def __init__(
+        self, planner: str = "symk", jobs: int = 1, deterministic: bool = False, pool: Pool | None = None
+    ) -> None:
         if planner not in ENGINES:
             raise UsageError(f"unknown planner {planner!r}; choose one of {', '.join(ENGINES)}")
         self.planner = planner
@@ -177,7 +182,8 @@ class UPBackend:
         self.deterministic = deterministic
         self.params: dict[str, str] = dict(DETERMINISTIC[planner]) if deterministic else {}
         self._lock = threading.Lock()
-        self._pool: Any = None
+        self._pool: Pool | None = pool
+        self._own_pool = pool is None
 
     def version(self) -> str:
         from importlib.metadata import PackageNotFoundError, version
@@ -201,17 +207,14 @@ class UPBackend:
         return self._run(model, state, timeout, {})
 
     def _run(self, model: Model, state: State, timeout: float, params: dict[str, str]) -> PlanResult:
-        if self.jobs == 1:
+        if self.jobs == 1 and self._pool is None:
             with self._lock:
                 return solve(self.engine_name, model, state, timeout, params)
         with self._lock:
             if self._pool is None:
-                import multiprocessing
-                from concurrent.futures import ProcessPoolExecutor
+                from oeg_ros.planners.pools import ProcessPool
 
-                # spawn, not fork: the caller may be a multi-threaded ROS node.
-                ctx = multiprocessing.get_context("spawn")
-                self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx)
+                self._pool = ProcessPool(self.jobs)
         try:
             result: PlanResult = self._pool.submit(solve, self.engine_name, model, state, timeout, params).result()
         except Exception as err:  # noqa: BLE001 - a dead worker becomes a status
@@ -219,18 +222,26 @@ class UPBackend:
         return result
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
+        if self._pool is not None and self._own_pool:
+            self._pool.close()
             self._pool = None
 
 
 _ENGINES: dict[str, Any] = {}
+# One call at a time per process, whoever calls: a Dask worker with several
+# threads, or two backends of one process (UP is not thread-safe).
+_SOLVE_LOCK = threading.Lock()
 
 
 def solve(
     engine_name: str, model: Model, state: State, timeout: float, params: dict[str, str] | None = None
 ) -> PlanResult:
     """Run one planner call in this process (UP writes its files to a fresh temporary directory)."""
+    with _SOLVE_LOCK:
+        return _solve(engine_name, model, state, timeout, params)
+
+
+def _solve(engine_name: str, model: Model, state: State, timeout: float, params: dict[str, str] | None) -> PlanResult:
     start = time.monotonic()
     key = engine_name + repr(sorted((params or {}).items()))
     try:

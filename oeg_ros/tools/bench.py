@@ -12,6 +12,7 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,9 @@ from typing import Any
 from oeg_ros.core.errors import OegError, PlannerError
 from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
+from oeg_ros.core.pool import Pending, Pool
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.planners.pools import CLUSTER_HELP
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
 
@@ -137,6 +140,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--cluster", metavar="ADDRESS", default=None, help=CLUSTER_HELP)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.set_defaults(func=main)
@@ -156,32 +160,69 @@ def main(args: argparse.Namespace) -> int:
               f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}")
     print(header, flush=True)
     t0 = time.monotonic()
-    for name in expand_problems(args.problems):
-        pfile = problem_file(data, name)
-        try:
-            robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
-            plan, cost, robot_s = robot_call(robot, args.planner, args.timeout)
-        except OegError as err:
-            print(f"{name:<8}error: {err}", flush=True)
-            continue
+    pool = None
+    if args.cluster:
+        from oeg_ros.planners.pools import DaskPool
+
+        pool = DaskPool(args.cluster)
+        print(f"[bench] cluster {args.cluster}: {pool.workers} worker(s)", file=sys.stderr, flush=True)
+    try:
+        loaded = []
+        for name in expand_problems(args.problems):
+            pfile = problem_file(data, name)
+            try:
+                robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
+            except OegError as err:
+                print(f"{name:<8}error: {err}", flush=True)
+                continue
+            planned = pool.submit(robot_call, robot, args.planner, args.timeout) if pool is not None else None
+            loaded.append((name, robot, human, planned))
         todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if args.naive else [])
-        for strategy, naive in todo:
-            label = strategy + (" naive" if naive else "")
-            print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
-            row = run_strategy(name, robot, human, plan, cost, strategy, planner=args.planner,
-                               timeout=args.timeout, mode=mode, jobs=args.jobs, naive=naive)
-            if naive:
+        for name, label, robot_s, row in _runs(loaded, todo, args, mode, pool, t0):
+            if label.endswith(" naive"):
                 row.strategy = "naive-min"
             rows.append(row)
             ratio = row.wall_s / robot_s if robot_s else 0.0
             print(f"{name:<8}{row.strategy:<14}{row.status[:8]:<9}{row.plan_length:>4}{row.parts:>6}{row.total:>6}"
                   f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{robot_s:>9.2f}"
                   f"{ratio:>8.1f}", flush=True)
+    finally:
+        if pool is not None:
+            pool.close()
     if args.naive:
         _print_ratios(rows)
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
     return 0
+
+
+def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namespace, mode: Mode,
+          pool: Pool | None, t0: float) -> Iterator[tuple[str, str, float, Row]]:
+    """Yield (problem, label, robot seconds, row) in problem and strategy order.
+
+    Locally each run goes in turn, its planner calls ``--jobs`` at a time; on
+    a cluster every run is sent at once (one problem's after its robot plan)
+    and read back in the same order.
+    """
+    sent: list[tuple[str, str, float, Pending[Row]]] = []
+    for name, robot, human, planned in loaded:
+        try:
+            plan, cost, robot_s = planned.result() if planned is not None else robot_call(
+                robot, args.planner, args.timeout)
+        except OegError as err:
+            print(f"{name:<8}error: {err}", flush=True)
+            continue
+        for strategy, naive in todo:
+            label = strategy + (" naive" if naive else "")
+            job = (name, robot, human, plan, cost, strategy)
+            opts = {"planner": args.planner, "timeout": args.timeout, "mode": mode, "naive": naive}
+            if pool is None:
+                print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
+                yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]
+            else:
+                sent.append((name, label, robot_s, pool.submit(run_strategy, *job, jobs=1, **opts)))
+    for name, label, robot_s, future in sent:
+        yield name, label, robot_s, future.result()
 
 
 def _print_ratios(rows: list[Row]) -> None:

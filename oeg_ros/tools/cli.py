@@ -12,6 +12,7 @@ from oeg_ros.core.errors import Exit, OegError, exit_code
 from oeg_ros.core.explicability import MODES
 from oeg_ros.core.strategies import STRATEGIES
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.planners.pools import CLUSTER_HELP
 
 
 def add_model_args(p: argparse.ArgumentParser) -> None:
@@ -46,9 +47,19 @@ def cmd_explain(args: argparse.Namespace) -> int:
     robot, human = api.load_pair(args.robot_domain, args.robot_problem, args.human_domain, args.human_problem)
     plan = read_plan(args.plan) if args.plan else None
     phrases = api.load_phrases(args.phrases)
-    oracle = api.make_oracle(args.planner, args.timeout, args.jobs)
-    say(f"explaining with {args.strategy} ({args.explicability}), planner {args.planner}")
-    run = api.explain(robot, human, args.strategy, oracle, plan, args.explicability, progress=say)
+    pool = None
+    if args.cluster:
+        from oeg_ros.planners.pools import DaskPool
+
+        pool = DaskPool(args.cluster)
+        say(f"cluster {args.cluster}: {pool.workers} worker(s) take the planner calls")
+    try:
+        oracle = api.make_oracle(args.planner, args.timeout, args.jobs, pool=pool)
+        say(f"explaining with {args.strategy} ({args.explicability}), planner {args.planner}")
+        run = api.explain(robot, human, args.strategy, oracle, plan, args.explicability, progress=say)
+    finally:
+        if pool is not None:
+            pool.close()
     data = run.to_json(Narrator(robot, phrases))
     if args.explicability == "plan":
         data["planner"] = oracle.backend.version() if hasattr(oracle.backend, "version") else args.planner
@@ -101,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--json", action="store_true", help="print exactly one JSON object")
     ex.add_argument("--quiet", action="store_true", help="no progress on stderr")
     add_planner_args(ex)
+    ex.add_argument("--cluster", metavar="ADDRESS", default=None, help=CLUSTER_HELP)
     ex.set_defaults(func=cmd_explain)
 
     fe = sub.add_parser("features", help="list the differences Δ between M^R and M^H")

@@ -16,10 +16,14 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.explicability import Mode
+from oeg_ros.core.model import Step
+from oeg_ros.core.pool import Pending, Pool
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.planners.pools import CLUSTER_HELP
 from oeg_ros.tools.bench import Row, expand_problems, problem_file, robot_call, run_strategy, shared_rovers
 from oeg_ros.tools.report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.tools.report
     AUTHORS_PAIR,
@@ -59,6 +63,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--robot-timeout", type=float, default=1800.0,
                    help="seconds for the robot's own planning call (kept apart: without a robot plan nothing runs)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="planner calls in parallel")
+    p.add_argument("--cluster", metavar="ADDRESS", default=None, help=CLUSTER_HELP)
     p.add_argument("--out", default="docs/results", help="output folder")
     p.add_argument("--demo", action=argparse.BooleanOptionalAction, default=None,
                    help="add the shipped demo scenario as its own table (default: when its files exist)")
@@ -103,19 +108,75 @@ def run(args: argparse.Namespace) -> int:
     meta = _machine(args, _command(args))
     t0 = time.monotonic()
     transcripts: list[str] = []
-    ready = [(sec, name, _prepare(sec, name, pfile, strategies, modes, args, say))
-             for sec in sections for name, pfile in sec.problems]
-    for mode in modes:  # every problem in one mode first: a cut-short run still has whole tables
+    pool = None
+    if args.cluster:
+        from oeg_ros.planners.pools import DaskPool
+
+        pool = DaskPool(args.cluster)
+        say(f"cluster {args.cluster}: {pool.workers} worker(s); every problem x strategy x mode run is sent there")
+    try:
+        ready = _prepare_all(sections, strategies, modes, args, say, pool)
+
+        def wanted(sec: Section, name: str) -> str:
+            want = (name == tr_problem or (sec.name == "demo" and bool(tr_problem))) and tr_strategy in strategies
+            return tr_strategy if want else ""
+
+        sent = _submit_runs(pool, ready, strategies, modes, args, wanted) if pool is not None else {}
+        for mode in modes:  # every problem in one mode first: a cut-short run still has whole tables
+            for sec, name, pair in ready:
+                if pair is None:
+                    continue
+                transcripts += _run_mode(sec, name, pair, strategies, mode, args, say, wanted(sec, name), sent)
+                sec.rows.sort(key=lambda r: (sec.index(r.problem), _order(modes, r.mode),
+                                             _order(strategies, r.strategy)))
+                meta["elapsed_s"] = time.monotonic() - t0
+                write_outputs(out, sections, meta, transcripts)
+    finally:
+        if pool is not None:
+            pool.close()
+    say(f"done in {time.monotonic() - t0:.0f} s; wrote {out}/results.md, results.csv, results.png")
+    return Exit.OK
+
+
+def _prepare_all(sections: Sequence[Section], strategies: Sequence[str], modes: Sequence[Mode],
+                 args: argparse.Namespace, say: Callable[[str], None], pool: Pool | None) -> list[tuple]:  # type: ignore[type-arg]
+    """Load every problem and plan for the robot: in turn here, or all at once on the cluster."""
+    from oeg_ros.api import load_pair
+
+    calls: dict[tuple[str, str], Pending[tuple[tuple[Step, ...], int, float]]] = {}
+    if pool is not None:
+        for sec in sections:
+            for name, pfile in sec.problems:
+                try:
+                    robot, _ = load_pair(sec.robot_domain, pfile, sec.human_domain, pfile)
+                except OegError:
+                    continue  # _prepare reports it
+                calls[(sec.name, name)] = pool.submit(robot_call, robot, args.planner, args.robot_timeout)
+    return [(sec, name, _prepare(sec, name, pfile, strategies, modes, args, say, calls.get((sec.name, name))))
+            for sec in sections for name, pfile in sec.problems]
+
+
+def _submit_runs(pool: Pool, ready: Sequence[tuple], strategies: Sequence[str],  # type: ignore[type-arg]
+                 modes: Sequence[Mode], args: argparse.Namespace,
+                 wanted: Callable[[Section, str], str]) -> dict[tuple[str, str, str], Pending[Any]]:
+    """Send every run (and the transcript runs) to the cluster at once, in the order they are read back."""
+    from oeg_ros.api import load_phrases
+
+    sent: dict[tuple[str, str, str], Pending[Any]] = {}
+    for mode in modes:
         for sec, name, pair in ready:
             if pair is None:
                 continue
-            want = (name == tr_problem or (sec.name == "demo" and bool(tr_problem))) and tr_strategy in strategies
-            transcripts += _run_mode(sec, name, pair, strategies, mode, args, say, tr_strategy if want else "")
-            sec.rows.sort(key=lambda r: (sec.index(r.problem), _order(modes, r.mode), _order(strategies, r.strategy)))
-            meta["elapsed_s"] = time.monotonic() - t0
-            write_outputs(out, sections, meta, transcripts)
-    say(f"done in {time.monotonic() - t0:.0f} s; wrote {out}/results.md, results.csv, results.png")
-    return Exit.OK
+            robot, human, plan, cost = pair
+            for strategy in strategies:
+                sent[(name, strategy, mode.value)] = pool.submit(
+                    run_strategy, name, robot, human, plan, cost, strategy, planner=args.planner,
+                    timeout=args.timeout, mode=mode, jobs=1)
+            if wanted(sec, name):
+                sent[(name, "transcript:" + wanted(sec, name), mode.value)] = pool.submit(
+                    transcript_text, name, robot, human, plan, wanted(sec, name), mode, args.planner,
+                    args.timeout, 1, load_phrases(sec.phrases))
+    return sent
 
 
 def replot(args: argparse.Namespace) -> int:
@@ -183,6 +244,8 @@ def _command(args: argparse.Namespace) -> str:
             parts += [flag, value]
     if args.demo is not None:
         parts.append("--demo" if args.demo else "--no-demo")
+    if getattr(args, "cluster", None):
+        parts += ["--cluster", args.cluster]
     return shlex.join(parts)
 
 
@@ -228,15 +291,16 @@ def _order(seq: Sequence[object], item: object) -> int:
 
 
 def _prepare(sec: Section, name: str, pfile: Path, strategies: Sequence[str], modes: Sequence[Mode],
-             args: argparse.Namespace, say: Callable[[str], None]) -> tuple | None:  # type: ignore[type-arg]
-    """Load one problem and compute the robot plan every strategy and mode will explain."""
+             args: argparse.Namespace, say: Callable[[str], None],
+             sent: Pending[tuple[tuple[Step, ...], int, float]] | None = None) -> tuple | None:  # type: ignore[type-arg]
+    """Load one problem and compute (or collect from the cluster) the robot plan every strategy and mode explains."""
     from oeg_ros.api import load_pair
     from oeg_ros.core.features import delta, is_vacuous
 
     say(f"{name}: robot plan ...")
     try:
         robot, human = load_pair(sec.robot_domain, pfile, sec.human_domain, pfile)
-        plan, cost, robot_s = robot_call(robot, args.planner, args.robot_timeout)
+        plan, cost, robot_s = sent.result() if sent is not None else robot_call(robot, args.planner, args.robot_timeout)
     except OegError as err:
         status = "timeout" if getattr(err, "timeout", False) else f"error: {err}"
         say(f"{name}: {status}")
@@ -250,8 +314,12 @@ def _prepare(sec: Section, name: str, pfile: Path, strategies: Sequence[str], mo
 
 
 def _run_mode(sec: Section, name: str, pair: tuple, strategies: Sequence[str], mode: Mode,  # type: ignore[type-arg]
-              args: argparse.Namespace, say: Callable[[str], None], transcript_for: str) -> list[str]:
-    """Run every strategy on one problem in one mode; return the transcripts asked for."""
+              args: argparse.Namespace, say: Callable[[str], None], transcript_for: str,
+              sent: dict[tuple[str, str, str], Pending[Any]] | None = None) -> list[str]:
+    """Run every strategy on one problem in one mode (or collect the runs sent to the cluster).
+
+    Return the transcripts asked for.
+    """
     robot, human, plan, cost = pair
     texts: list[str] = []
     for strategy in strategies:
@@ -262,9 +330,11 @@ def _run_mode(sec: Section, name: str, pair: tuple, strategies: Sequence[str], m
             say(f"  {label}: {msg}")
 
         start = time.monotonic()
+        remote = (sent or {}).get((name, strategy, mode.value))
         try:
-            row = run_strategy(name, robot, human, plan, cost, strategy, planner=args.planner,
-                               timeout=args.timeout, mode=mode, jobs=args.jobs, progress=relay)
+            row = remote.result() if remote is not None else run_strategy(
+                name, robot, human, plan, cost, strategy, planner=args.planner, timeout=args.timeout, mode=mode,
+                jobs=args.jobs, progress=relay)
         except Exception as err:  # noqa: BLE001 - one failing run must not stop the report
             msg = " ".join(str(err).split()) or type(err).__name__
             row = Row(name, strategy, mode.value, f"error: {type(err).__name__}: {msg}", len(plan),
@@ -274,26 +344,42 @@ def _run_mode(sec: Section, name: str, pair: tuple, strategies: Sequence[str], m
         say(f"{label}: {row.status}, {row.total} features in {row.parts} parts, "
             f"{row.planner_calls} planner calls, {row.wall_s:.1f} s")
         if transcript_for == strategy and row.status == "ok":
-            texts.append(_transcript(sec, name, robot, human, plan, strategy, mode, args))
+            told = (sent or {}).get((name, "transcript:" + strategy, mode.value))
+            try:
+                texts.append(told.result() if told is not None else _transcript(sec, name, robot, human, plan,
+                                                                                  strategy, mode, args))
+            except Exception as err:  # noqa: BLE001 - a lost worker costs the transcript, not the report
+                texts.append(f"## {name}, {strategy} ({mode.value})\n\nnot available: {err}\n")
     return texts
 
 
 def _transcript(sec: Section, tag: str, robot, human, plan, strategy: str, mode: Mode,  # type: ignore[no-untyped-def]
                 args: argparse.Namespace) -> str:
-    """Rerun one strategy through the API (same plan) and render it as ``oeg explain`` does."""
+    from oeg_ros import api
+
+    return transcript_text(tag, robot, human, plan, strategy, mode, args.planner, args.timeout, args.jobs,
+                           api.load_phrases(sec.phrases))
+
+
+def transcript_text(tag: str, robot, human, plan, strategy: str, mode: Mode,  # type: ignore[no-untyped-def]
+                    planner: str, timeout: float, jobs: int, phrases) -> str:
+    """Rerun one strategy through the API (same plan) and render it as ``oeg explain`` does.
+
+    Module-level with plain arguments, so a cluster worker can run it too.
+    """
     from oeg_ros import api
     from oeg_ros.core.narration import Narrator
 
-    oracle = api.make_oracle(args.planner, args.timeout, args.jobs)
-    oracle.deadline = time.monotonic() + args.timeout
+    oracle = api.make_oracle(planner, timeout, jobs)
+    oracle.deadline = time.monotonic() + timeout
     try:
         run = api.explain(robot, human, strategy, oracle, plan, mode)
     except Exception as err:  # noqa: BLE001
         return f"## {tag}, {strategy} ({mode.value})\n\nnot available: {err}\n"
-    data = run.to_json(Narrator(robot, api.load_phrases(sec.phrases)))
+    data = run.to_json(Narrator(robot, phrases))
     head = f"## {tag}, {strategy} ({mode.value})"
     if mode is Mode.PLAN:
-        head += f", planner {_plan_planner(args.planner)}"
+        head += f", planner {_plan_planner(planner)}"
     return f"{head}\n\n```\n{api.transcript(data)}\n```\n"
 
 
