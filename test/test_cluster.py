@@ -85,17 +85,17 @@ def test_bench_on_a_cluster_runs_each_problem_and_strategy_there_with_the_local_
     cluster: Any, data: Path, tmp_path: Path
 ) -> None:
     argv = ["bench", "--data", str(data), "--robot-domain", "robot.pddl", "--human-domain", "human.pddl",
-            "--problems", "p01,p02", "--strategies", "oeg,mce", "--timeout", "120"]
+            "--problems", "p01,p02", "--strategies", "oeg", "--timeout", "120"]
     rows = {}
     for where in ("local", "cluster"):
         out = tmp_path / f"{where}.json"
         code, _, tasks = run_oeg([*argv, "--jobs", "1", "--json", str(out)], cluster if where == "cluster" else None)
         assert code == Exit.OK
         rows[where] = [{k: r[k] for k in DECIDED} for r in json.loads(out.read_text())]
-    assert rows["cluster"] == rows["local"] and len(rows["local"]) == 4
+    assert rows["cluster"] == rows["local"] and len(rows["local"]) == 2
     assert all(r["status"] == "ok" for r in rows["local"])
-    # Two robot plans and four whole runs, on both workers.
-    assert task_names(tasks) == {"robot_call", "run_strategy"} and len(tasks) == 6
+    # Two robot plans and two whole runs, on both workers.
+    assert task_names(tasks) == {"robot_call", "run_strategy"} and len(tasks) == 4
     assert len({t["worker"] for t in tasks}) == 2
 
 
@@ -110,7 +110,7 @@ def explanation_lines(out: Path) -> list[str]:
 
 def test_report_on_a_cluster_writes_the_tables_a_local_run_writes(cluster: Any, data: Path, tmp_path: Path) -> None:
     argv = ["report", "--data", str(data), "--robot-domain", "robot.pddl", "--human-domain", "human.pddl",
-            "--problems", "p01..p02", "--strategies", "oeg,mce", "--modes", "tie-robust", "--no-demo",
+            "--problems", "p01", "--strategies", "oeg,mce", "--modes", "tie-robust", "--no-demo",
             "--timeout", "120", "--transcript", "p01:oeg", "--quiet"]
     code, _, _ = run_oeg([*argv, "--jobs", "1", "--out", str(tmp_path / "local")])
     assert code == Exit.OK

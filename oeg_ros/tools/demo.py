@@ -201,6 +201,9 @@ def run(args: argparse.Namespace) -> int:
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         print("oeg demo: error: --domain-id must be within 0..232 (the range ROS accepts on Linux)", file=sys.stderr)
         return Exit.USAGE
+    if args.record and not Path(args.record).resolve().parent.is_dir():
+        print(f"oeg demo: error: cannot record to {args.record}: its folder does not exist", file=sys.stderr)
+        return Exit.USAGE
     demo = Demo(args)
     env = demo.env
     human = args.human_domain or args.robot_domain
