@@ -113,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
         from oeg_ros.planners.pools import DaskPool
 
         pool = DaskPool(args.cluster)
+        meta["jobs"] = pool.workers  # one run per worker, one planner call each at a time
         say(f"cluster {args.cluster}: {pool.workers} worker(s); every problem x strategy x mode run is sent there")
     try:
         ready = _prepare_all(sections, strategies, modes, args, say, pool)
@@ -235,7 +236,9 @@ def _demo_section() -> Section | None:
 
 def _command(args: argparse.Namespace) -> str:
     parts = ["oeg", "report", "--out", args.out, "--problems", args.problems, "--timeout", f"{args.timeout:g}",
-             "--planner", args.planner, "--jobs", str(args.jobs)]
+             "--planner", args.planner]
+    if not getattr(args, "cluster", None):  # on a cluster every run has one worker, whatever --jobs says
+        parts += ["--jobs", str(args.jobs)]
     for flag, value, default in (("--data", args.data, None), ("--robot-domain", args.robot_domain, AUTHORS_PAIR[0]),
                                  ("--human-domain", args.human_domain, AUTHORS_PAIR[1]),
                                  ("--strategies", args.strategies, ",".join(STRATEGIES)),
