@@ -27,7 +27,8 @@ import yaml
 from test_ros_support import Recorder, domain_id
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "data", "msg_schemas", "launch", "oeg_ros")
+PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "data", "msg_schemas", "launch",
+                 "oeg_ros")
 NODES = ("explainer", "mock_human", "rover_executor", "recorder")
 
 
