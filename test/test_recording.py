@@ -80,7 +80,7 @@ def test_a_bad_recording_is_an_error_naming_the_file_and_the_message(tmp_path: P
         list(recording.read(tmp_path / "none.mcap"))
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"this is not an mcap file at all" * 10)
-    with pytest.raises(UsageError, match="junk.mcap is not a readable MCAP recording"):
+    with pytest.raises(UsageError, match="junk.mcap is not a readable MCAP recording: no whole chunk"):
         list(recording.read(junk))
     with pytest.raises(UsageError, match="does not exist"):
         recording.Recording(tmp_path / "no" / "such" / "dir.mcap")
@@ -90,6 +90,21 @@ def test_a_bad_recording_is_an_error_naming_the_file_and_the_message(tmp_path: P
     rec.close()
     with pytest.raises(MessageError, match=r"bad.mcap: message 0 on /explanation"):
         list(recording.read(bad))
+
+
+def test_a_recording_cut_short_reads_back_up_to_its_last_whole_chunk(tmp_path: Path) -> None:
+    path = tmp_path / "cut.mcap"
+    rec = recording.Recording(path)
+    texts = [json.dumps({"plan_id": "r-1", "step": dict(STEP0, index=i), "status": "PENDING",
+                         "message": "x" * 900}) for i in range(300)]  # several chunks
+    for text in texts:
+        rec.add("/plan_step", serialized(text))
+    rec.close()
+    data = path.read_bytes()
+    (tmp_path / "killed.mcap").write_bytes(data[: len(data) * 2 // 3])  # no summary, a chunk cut in two
+    got = [e.payload for e in recording.read(tmp_path / "killed.mcap")]
+    assert 0 < len(got) < len(texts)
+    assert got == [json.loads(t) for t in texts[: len(got)]]
 
 
 def note(plan_id: str, index: int, sentence: str, minimal: bool = True) -> dict[str, Any]:

@@ -10,6 +10,7 @@ through mcap-ros2-support's decoder; nothing here parses CDR by hand.
 
 from __future__ import annotations
 
+import struct
 import sys
 import threading
 import time
@@ -167,11 +168,13 @@ class Event:
 def read(path: str | Path) -> Iterator[Event]:
     """Yield the messages of a recording in the order they were received.
 
-    Payloads of the JSON topics are validated against their schemas; a bad
-    one raises :class:`MessageError` naming the topic and its position.
+    A file whose writer was killed has no summary: it is read as a stream,
+    up to its last whole chunk. Payloads of the JSON topics are validated
+    against their schemas; a bad one raises :class:`MessageError` naming the
+    topic and its position.
     """
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from mcap.exceptions import EndOfFile, McapError
+    from mcap.reader import NonSeekingReader, SeekingReader
     from mcap_ros2.decoder import DecoderFactory
 
     p = Path(path)
@@ -179,11 +182,28 @@ def read(path: str | Path) -> Iterator[Event]:
         raise UsageError(f"recording {p} not found")
     with p.open("rb") as fh:
         try:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            for n, (_schema, channel, message, ros_msg) in enumerate(reader.iter_decoded_messages()):
+            reader: SeekingReader | NonSeekingReader = SeekingReader(fh, decoder_factories=[DecoderFactory()])
+            whole = reader.get_summary() is not None
+        except (McapError, EndOfFile, ValueError, struct.error):
+            whole = False
+        if not whole:
+            fh.seek(0)
+            reader = NonSeekingReader(fh, decoder_factories=[DecoderFactory()])
+        n = 0
+        try:
+            # Log times strictly increase in file order (see Recording.add), so
+            # file order and time order agree; a stream is read in file order.
+            for _schema, channel, message, ros_msg in reader.iter_decoded_messages(log_time_order=False):
                 yield _event(p, n, channel.topic, ros_msg, message.log_time)
-        except (McapError, ValueError, EOFError) as err:
-            raise UsageError(f"{p} is not a readable MCAP recording: {err}") from None
+                n += 1
+        except (McapError, EndOfFile, ValueError, struct.error) as err:
+            if whole:
+                raise UsageError(f"{p} is not a readable MCAP recording: {err or type(err).__name__}") from None
+            if n == 0:
+                raise UsageError(f"{p} is not a readable MCAP recording: no whole chunk of messages in it "
+                                 f"(not MCAP, or its writer was killed before the first {CHUNK_BYTES // 1024} KiB)"
+                                 ) from None
+            # else: cut short; what was read is what there is
 
 
 def _event(p: Path, n: int, topic: str, ros_msg: Any, log_time: int) -> Event:
