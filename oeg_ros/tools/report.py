@@ -20,8 +20,8 @@ from typing import Any
 
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.explicability import Mode
-from oeg_ros.core.model import Step
-from oeg_ros.core.pool import Pending, Pool
+from oeg_ros.core.model import Model, Step
+from oeg_ros.core.pool import Pending
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.planners.pools import CLUSTER_HELP
 from oeg_ros.resources import ROVERS_ENV, rovers_dir
@@ -110,20 +110,25 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     transcripts: list[str] = []
     pool = None
-    if args.cluster:
+    if args.cluster:  # see oeg_ros/tools/report_cluster.py
         from oeg_ros.planners.pools import DaskPool
 
         pool = DaskPool(args.cluster)
         meta["jobs"] = pool.workers  # one run per worker, one planner call each at a time
         say(f"cluster {args.cluster}: {pool.workers} worker(s); every problem x strategy x mode run is sent there")
+    def wanted(sec: Section, name: str) -> str:
+        want = (name == tr_problem or (sec.name == "demo" and bool(tr_problem))) and tr_strategy in strategies
+        return tr_strategy if want else ""
+
     try:
-        ready = _prepare_all(sections, strategies, modes, args, say, pool)
+        sent: dict[tuple[str, str, str], Pending[Any]] = {}
+        if pool is None:
+            ready = [(sec, name, _prepare(sec, name, pfile, strategies, modes, args, say))
+                     for sec in sections for name, pfile in sec.problems]
+        else:
+            from oeg_ros.tools.report_cluster import send_all
 
-        def wanted(sec: Section, name: str) -> str:
-            want = (name == tr_problem or (sec.name == "demo" and bool(tr_problem))) and tr_strategy in strategies
-            return tr_strategy if want else ""
-
-        sent = _submit_runs(pool, ready, strategies, modes, args, wanted) if pool is not None else {}
+            ready, sent = send_all(pool, sections, strategies, modes, args, say, wanted, _prepare, transcript_text)
         for mode in modes:  # every problem in one mode first: a cut-short run still has whole tables
             for sec, name, pair in ready:
                 if pair is None:
@@ -138,47 +143,6 @@ def run(args: argparse.Namespace) -> int:
             pool.close()
     say(f"done in {time.monotonic() - t0:.0f} s; wrote {out}/results.md, results.csv, results.png")
     return Exit.OK
-
-
-def _prepare_all(sections: Sequence[Section], strategies: Sequence[str], modes: Sequence[Mode],
-                 args: argparse.Namespace, say: Callable[[str], None], pool: Pool | None) -> list[tuple]:  # type: ignore[type-arg]
-    """Load every problem and plan for the robot: in turn here, or all at once on the cluster."""
-    from oeg_ros.api import load_pair
-
-    calls: dict[tuple[str, str], Pending[tuple[tuple[Step, ...], int, float]]] = {}
-    if pool is not None:
-        for sec in sections:
-            for name, pfile in sec.problems:
-                try:
-                    robot, _ = load_pair(sec.robot_domain, pfile, sec.human_domain, pfile)
-                except OegError:
-                    continue  # _prepare reports it
-                calls[(sec.name, name)] = pool.submit(robot_call, robot, args.planner, args.robot_timeout)
-    return [(sec, name, _prepare(sec, name, pfile, strategies, modes, args, say, calls.get((sec.name, name))))
-            for sec in sections for name, pfile in sec.problems]
-
-
-def _submit_runs(pool: Pool, ready: Sequence[tuple], strategies: Sequence[str],  # type: ignore[type-arg]
-                 modes: Sequence[Mode], args: argparse.Namespace,
-                 wanted: Callable[[Section, str], str]) -> dict[tuple[str, str, str], Pending[Any]]:
-    """Send every run (and the transcript runs) to the cluster at once, in the order they are read back."""
-    from oeg_ros.api import load_phrases
-
-    sent: dict[tuple[str, str, str], Pending[Any]] = {}
-    for mode in modes:
-        for sec, name, pair in ready:
-            if pair is None:
-                continue
-            robot, human, plan, cost = pair
-            for strategy in strategies:
-                sent[(name, strategy, mode.value)] = pool.submit(
-                    run_strategy, name, robot, human, plan, cost, strategy, planner=args.planner,
-                    timeout=args.timeout, mode=mode, jobs=1)
-            if wanted(sec, name):
-                sent[(name, "transcript:" + wanted(sec, name), mode.value)] = pool.submit(
-                    transcript_text, name, robot, human, plan, wanted(sec, name), mode, args.planner,
-                    args.timeout, 1, load_phrases(sec.phrases))
-    return sent
 
 
 def replot(args: argparse.Namespace) -> int:
@@ -296,14 +260,20 @@ def _order(seq: Sequence[object], item: object) -> int:
 
 def _prepare(sec: Section, name: str, pfile: Path, strategies: Sequence[str], modes: Sequence[Mode],
              args: argparse.Namespace, say: Callable[[str], None],
-             sent: Pending[tuple[tuple[Step, ...], int, float]] | None = None) -> tuple | None:  # type: ignore[type-arg]
-    """Load one problem and compute (or collect from the cluster) the robot plan every strategy and mode explains."""
+             sent: Pending[tuple[tuple[Step, ...], int, float]] | None = None,
+             loaded: tuple[Model, Model] | OegError | None = None) -> tuple | None:  # type: ignore[type-arg]
+    """Load one problem and compute the robot plan every strategy and mode explains.
+
+    On a cluster the pair comes ``loaded`` and the plan is ``sent`` already.
+    """
     from oeg_ros.api import load_pair
     from oeg_ros.core.features import delta, is_vacuous
 
     say(f"{name}: robot plan ...")
     try:
-        robot, human = load_pair(sec.robot_domain, pfile, sec.human_domain, pfile)
+        if isinstance(loaded, OegError):
+            raise loaded
+        robot, human = loaded or load_pair(sec.robot_domain, pfile, sec.human_domain, pfile)
         plan, cost, robot_s = sent.result() if sent is not None else robot_call(robot, args.planner, args.robot_timeout)
     except OegError as err:
         status = "timeout" if getattr(err, "timeout", False) else f"error: {err}"
