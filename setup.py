@@ -16,10 +16,13 @@ setup(
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
         ("share/" + package_name + "/data/rovers", glob("data/rovers/*")),
+        ("share/" + package_name + "/display_assets", glob("oeg_ros/protocol/display_assets/*")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
+    # The display's page, script and style ship inside the package: nothing is loaded from the internet.
+    package_data={"oeg_ros.protocol": ["display_assets/*"]},
     install_requires=[
-        "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML",
+        "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML", "aiohttp",
         "mcap", "mcap-ros2-support", "dask", "distributed",
     ],
     extras_require={"report": ["matplotlib"]},
@@ -37,6 +40,7 @@ setup(
             "explainer = oeg_ros.ros.explainer:main",
             "mock_human = oeg_ros.ros.mock_human:main",
             "recorder = oeg_ros.ros.recorder:main",
+            "display = oeg_ros.ros.display:main",
         ],
     },
 )

@@ -14,8 +14,9 @@ rover_executor:
     clearance_timeout_s: 120.0  # then execute anyway, log it and count it on /diagnostics
     announce_period_s: 1.0      # re-announce a PENDING step this often while waiting
     fail_at_step: -1            # inject one failure at this step of the first plan (-1: off)
-    min_subscribers: 0          # start once /plan_step has this many subscribers ...
+    min_subscribers: 0          # start once /plan_step and /plan have this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
+    timeline_file: ""           # append every step event as JSON lines (oeg demo --timeline); "": off
 
 explainer:
   ros__parameters:
@@ -25,6 +26,7 @@ explainer:
     planner: symk
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
+    timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
 
 mock_human:
   ros__parameters:
@@ -40,3 +42,12 @@ recorder:
     file: ""                    # MCAP file to write (required); oeg replay FILE prints its transcript
     diagnostics: true           # also record /diagnostics
     stop_on_summary: false      # finish the file and exit once the mock human's summary is recorded
+
+display:
+  ros__parameters:
+    host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)
+    port: 8040                  # http://127.0.0.1:8040/ (0: any free port, logged)
+    hold_s: 5.0                 # longest wait to show a running step before its explanation arrived
+    speak: false                # say each explanation (and answer) with espeak-ng
+    speech_output: auto         # auto, audio or wav (auto: WAV files when there is no audio device)
+    speech_dir: ""              # folder of the WAV files; empty: <tmp>/oeg_ros_speech

@@ -29,7 +29,7 @@ from test_ros_support import Recorder, domain_id
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_FILES = ("setup.py", "setup.cfg", "package.xml", "resource", "config", "data", "msg_schemas", "launch",
                  "oeg_ros")
-NODES = ("explainer", "mock_human", "rover_executor", "recorder")
+NODES = ("explainer", "mock_human", "rover_executor", "recorder", "display")
 
 
 def colcon() -> list[str]:
@@ -107,7 +107,8 @@ def test_each_installed_node_starts_and_stops_on_sigint(
     env = dict(env, ROS_DOMAIN_ID=str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     monkeypatch.setenv("ROS_LOG_DIR", str(tmp_path / "ros_log"))
-    extra = {"recorder": ["-p", f"file:={tmp_path / 'run.mcap'}"], "rover_executor": ["-p", "step_duration_s:=0.0"]}
+    extra = {"recorder": ["-p", f"file:={tmp_path / 'run.mcap'}"], "rover_executor": ["-p", "step_duration_s:=0.0"],
+             "display": ["-p", "port:=0"]}
     procs = {}
     rec = Recorder(domain)
     try:
@@ -146,6 +147,7 @@ def test_installed_nodes_given_a_bad_parameter_exit_with_the_documented_code(ins
         "mock_human": (["-p", f"human_domain:={tmp_path / 'nope.pddl'}"], 3),
         "rover_executor": (["-p", f"plan_file:={tmp_path / 'nope.plan'}"], 4),
         "recorder": ([], 2),  # no file to record to
+        "display": (["-p", "port:=70000"], 2),
     }
     procs = {node: subprocess.Popen([str(installed(prefix, "lib", "oeg_ros", node)), "--ros-args", *args], env=env,
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -200,6 +202,7 @@ def stand_ins(share: Path) -> dict[str, types.ModuleType]:
 def declared_parameters(node: str) -> set[str]:
     """Return the names a node declares with ``self.param("name", ...)``, read from its source."""
     source = ROOT / "oeg_ros" / "ros" / f"{'executor' if node == 'rover_executor' else node}.py"
+    assert source.is_file(), source
     names = set()
     for call in ast.walk(ast.parse(source.read_text())):
         if (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute) and call.func.attr == "param"

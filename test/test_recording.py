@@ -132,6 +132,7 @@ def test_replay_tells_an_explanation_at_its_step_even_when_recorded_after_it() -
         "  >> Before I calibrate: it must.  [fallback: not minimal]",
         transcript.step_line(0, "(calibrate rover0 cam0 w0)", True),
         transcript.step_line(1, "done", False),
+        "predicted share: - (per step: none)",
         "summary: steps=1 explanations=1 features=0 surprises=1",
     ]
 
@@ -153,7 +154,9 @@ def test_a_recorded_demo_reads_back_with_rosbags_and_replays_as_it_was_printed(t
             os.killpg(demo.pid, signal.SIGKILL)
     assert demo.returncode == 0, stdout + stderr
     printed = stdout.splitlines()
-    printed = printed[next(i for i, line in enumerate(printed) if line.startswith("plan ")):]
+    # The person's view: from the first plan through the summary (the demo's own lines come before and after).
+    printed = printed[next(i for i, line in enumerate(printed) if line.startswith("plan ")):
+                      next(i for i, line in enumerate(printed) if line.startswith("summary: ")) + 1]
 
     got = read_with_rosbags(out)
     types = {t: ty for t, ty, _ in got}

@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
-from oeg_ros.protocol.messages import step_from_json
-from oeg_ros.protocol.observer import summary_line
+from oeg_ros.protocol.messages import is_answer, step_from_json
+from oeg_ros.protocol.observer import prediction_line, summary_line
 
 VERDICTS = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}
 
@@ -35,6 +35,11 @@ def failed_line(index: int, message: str) -> str:
     return f"       step {index} failed: {message}"
 
 
+def answer_line(sentence: str) -> str:
+    """An answer to a "Why?" question, said when it arrives (it teaches the person nothing new)."""
+    return f"  ?? {sentence}"
+
+
 def learned_line(n: int) -> str:
     return f"  (learned {n} change(s) elsewhere)"
 
@@ -56,7 +61,7 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
     # happened to see it first; a recording is read ahead for the same reason.
     notes: dict[tuple[str, int], Mapping[str, Any]] = {}
     for t, p in items:
-        if t == "/explanation":
+        if t == "/explanation" and not is_answer(p):
             notes.setdefault((p["plan_id"], p["step"]["index"]), p)
     plans: dict[str, Mapping[str, Any]] = {}
     arrived: set[tuple[str, int]] = set()
@@ -71,11 +76,14 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
     for topic, p in items:
         if topic == "/plan":
             plans.setdefault(p["plan_id"], p)
+        elif topic == "/explanation" and is_answer(p):
+            yield answer_line(p["sentence"])
         elif topic == "/explanation":
             arrived.add((p["plan_id"], p["step"]["index"]))
         elif topic == "/human_model/update":
             yield learned_line(len(p["changes"]))
         elif topic == "/human/feedback" and p["kind"] == "summary":
+            yield prediction_line(dict(p))
             yield summary_line(dict(p))
         elif topic == "/plan_step" and p["status"] != "PENDING":
             plan_id, index = p["plan_id"], p["step"]["index"]

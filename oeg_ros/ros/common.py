@@ -1,8 +1,10 @@
 """What every oeg_ros node shares: QoS, JSON topics, parameters, diagnostics, a worker, main().
 
-Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`),
-hand the work to a :class:`Worker` thread and return, so no callback ever
-blocks an executor on a planner call.
+Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`)
+and either answer at once from ROS-free state (the explainer, whose planner
+work runs on its own scan thread) or hand the work to a :class:`Worker`
+thread (the mock human), so no callback ever blocks an executor on a
+planner call.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ QOS: dict[str, QoSProfile] = {
     "/explainer/status": EVENTS,
     "/human/feedback": EVENTS,
     "/human_model/update": LATCHED_LOG,
+    "/human/question": EVENTS,
 }
 COUNTERS = ("invalid", "oversized", "stale", "duplicate", "timeouts")
 
@@ -110,6 +113,7 @@ class JsonNode(Node):
     def json_publisher(self, topic: str) -> Callable[[dict[str, Any]], None]:
         """Return publish(payload): validate against the topic's schema, then send."""
         schema = messages.TOPICS[topic]
+        messages.prepare(schema)
         pub = self.create_publisher(String, topic, QOS[topic])
 
         def publish(payload: dict[str, Any]) -> None:
@@ -118,9 +122,10 @@ class JsonNode(Node):
         publish.publisher = pub  # type: ignore[attr-defined]
         return publish
 
-    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> None:
+    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> Any:
         """Subscribe: valid payloads go to ``handler``; bad ones are logged, counted and dropped."""
         schema = messages.TOPICS[topic]
+        messages.prepare(schema)  # the first plan must not wait for jsonschema to load
 
         def callback(msg: String) -> None:
             try:
@@ -130,7 +135,7 @@ class JsonNode(Node):
                 return
             self.guard(topic, handler, payload)
 
-        self.create_subscription(String, topic, callback, QOS[topic])
+        return self.create_subscription(String, topic, callback, QOS[topic])
 
     def drop(self, topic: str, err: MessageError) -> None:
         """Log and count a message that is dropped; the node keeps serving."""

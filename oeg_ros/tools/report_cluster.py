@@ -62,7 +62,7 @@ def _send_runs(pool: Pool, sec: Section, name: str, prepared: tuple[Any, ...], s
         for strategy in strategies:
             sent[(name, strategy, mode.value)] = pool.submit(
                 run_strategy, name, robot, human, plan, cost, strategy, planner=args.planner,
-                timeout=args.timeout, mode=mode, jobs=1)
+                timeout=args.timeout, mode=mode, jobs=1, predict=True)
         if told:
             sent[(name, "transcript:" + told, mode.value)] = pool.submit(
                 transcript, name, robot, human, plan, told, mode, args.planner, args.timeout, 1,
