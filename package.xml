@@ -16,7 +16,8 @@
   <exec_depend>python3-aiohttp</exec_depend>
   <!-- display speak:=true: espeak-ng -->
   <exec_depend>espeak-ng</exec_depend>
-  <!-- unified-planning, up-fast-downward and up-symk come from PyPI (see requirements.txt) -->
+  <!-- unified-planning, up-fast-downward, up-symk, mcap, mcap-ros2-support, dask and distributed
+       come from PyPI (see requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -37,6 +37,12 @@ mock_human:
     transcript: false           # print what the person experiences on stdout (oeg demo sets it)
     explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step
 
+recorder:
+  ros__parameters:
+    file: ""                    # MCAP file to write (required); oeg replay FILE prints its transcript
+    diagnostics: true           # also record /diagnostics
+    stop_on_summary: false      # finish the file and exit once the mock human's summary is recorded
+
 display:
   ros__parameters:
     host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)

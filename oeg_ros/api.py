@@ -18,6 +18,7 @@ from oeg_ros.core.features import check_pair
 from oeg_ros.core.model import Model, Step, check_steps
 from oeg_ros.core.narration import Narrator, Phrases
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.pool import Pool
 from oeg_ros.core.strategies import Reconciler, Result
 
 PathLike = str | os.PathLike[str]
@@ -47,23 +48,29 @@ def make_oracle(
     jobs: int = 1,
     progress: Callable[[Any], None] | None = None,
     naive: bool = False,
+    pool: Pool | None = None,
     direct: bool | None = None,
 ) -> Oracle:
-    """Return an oracle for ``planner``; with SymK, calls go to the direct portfolio by default.
+    """Return an oracle whose planner calls run ``jobs`` at a time, locally or in ``pool`` (a cluster).
 
-    ``direct`` (default: unless $OEG_DIRECT is ``0``) grounds the model in
-    Python and runs the search portfolio of :mod:`oeg_ros.planners.engines`,
-    with the unified-planning engine as its fallback. The plan backend,
-    whose plans themselves are the answer (the robot's plan, mode ``plan``),
-    stays on the deterministic UP configuration so that plans do not change.
+    With a pool, as many candidate checks run at once as the pool has
+    workers, so every worker has a planner call to run. Locally, with SymK,
+    h* calls take the direct path (``direct``; default: unless $OEG_DIRECT
+    is ``0``): the model is ground in Python and the search portfolio of
+    :mod:`oeg_ros.planners.engines` runs, with the unified-planning engine
+    as its fallback. The plan backend, whose plans themselves are the answer
+    (the robot's plan, mode ``plan``), stays on the deterministic UP
+    configuration so that those plans do not change.
     """
     from oeg_ros.planners.engines import DirectBackend
     from oeg_ros.planners.pddl_io import UPBackend
 
+    if pool is not None:
+        jobs = pool.workers
     if direct is None:
         direct = os.environ.get("OEG_DIRECT", "1") != "0"
-    backend: Any = UPBackend(planner, jobs)
-    if direct and planner == "symk":
+    backend: Any = UPBackend(planner, jobs, pool=pool)
+    if direct and planner == "symk" and pool is None:
         backend = DirectBackend(backend)
     return Oracle(
         backend,

@@ -12,7 +12,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,9 @@ from typing import Any
 from oeg_ros.core.errors import Exit, OegError, PlannerError
 from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
+from oeg_ros.core.pool import Pending, Pool
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.planners.pools import CLUSTER_HELP
 from oeg_ros.resources import ROVERS_ENV, rovers_dir
 
 # The authors' Java implementation (satisficing planner), best OEG variant,
@@ -162,6 +164,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--cluster", metavar="ADDRESS", default=None, help=CLUSTER_HELP)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
     p.add_argument("--naive-problems", default=None, help="problems for the naive run (default: --problems)")
     p.add_argument("--naive-timeout", type=float, default=None,
@@ -186,40 +189,40 @@ def main(args: argparse.Namespace) -> int:
     header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
               f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'cpu_s':>8}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
     if args.per_call:
-        header = f"{'problem':<8}{'path':<8}{'calls':>6}{'median_s':>10}{'total_s':>10}"
+        return _per_call(data, args)
     print(header, flush=True)
     t0 = time.monotonic()
-    for name in expand_problems(args.problems):
-        pfile = problem_file(data, name)
-        try:
-            robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
-            plan, cost, robot_s = robot_call(robot, args.planner, args.timeout)
-        except OegError as err:
-            print(f"{name:<8}error: {err}", flush=True)
-            failed.append(f"{name} (no robot plan: {err})")
-            continue
-        if args.per_call:
-            from oeg_ros.tools.bench_calls import per_call
+    pool = None
+    if args.cluster:
+        from oeg_ros.planners.pools import DaskPool
 
-            print("\n".join(per_call(name, robot, human, plan, args.timeout)), flush=True)
-            continue
-        naive_here = args.naive and (args.naive_problems is None or name in expand_problems(args.naive_problems))
-        todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if naive_here else [])
-        for strategy, naive in todo:
-            label = strategy + (" naive" if naive else "")
-            print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
-            budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
-            row = run_strategy(name, robot, human, plan, cost, strategy, planner=args.planner,
-                               timeout=budget, mode=mode, jobs=args.jobs, naive=naive)
-            if naive:
+        pool = DaskPool(args.cluster)
+        print(f"[bench] cluster {args.cluster}: {pool.workers} worker(s)", file=sys.stderr, flush=True)
+    try:
+        loaded = []
+        for name in expand_problems(args.problems):
+            pfile = problem_file(data, name)
+            try:
+                robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
+            except OegError as err:
+                print(f"{name:<8}error: {err}", flush=True)
+                continue
+            planned = pool.submit(robot_call, robot, args.planner, args.timeout) if pool is not None else None
+            loaded.append((name, robot, human, planned))
+        todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if args.naive else [])
+        for name, label, robot_s, row in _runs(loaded, todo, args, mode, pool, t0, failed):
+            if label.endswith(" naive"):
                 row.strategy = "naive-min"
             rows.append(row)
             ratio = row.wall_s / robot_s if robot_s else 0.0
             peer = PEER_S.get(name)
             vs_peer = f"{peer:>8.0f}{row.wall_s / peer:>8.2f}" if peer else f"{'-':>8}{'-':>8}"
             print(f"{name:<8}{row.strategy:<14}{row.status[:8]:<9}{row.plan_length:>4}{row.parts:>6}{row.total:>6}"
-                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{row.cpu_s:>8.1f}{robot_s:>9.2f}"
-                  f"{ratio:>8.1f}{vs_peer}", flush=True)
+                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{row.cpu_s:>8.1f}"
+                  f"{robot_s:>9.2f}{ratio:>8.1f}{vs_peer}", flush=True)
+    finally:
+        if pool is not None:
+            pool.close()
     if args.naive:
         _print_ratios(rows)
     _print_targets(rows, failed)
@@ -228,17 +231,55 @@ def main(args: argparse.Namespace) -> int:
     return Exit.OK
 
 
-def _print_targets(rows: list[Row], failed: Sequence[str] = ()) -> None:
-    """Say, per target of issue 8, whether this run meets it (x_peer is our wall time over the peer's)."""
-    unfinished = [f"{r.problem} {r.strategy} ({r.status})" for r in rows
-                  if r.status != "ok" and r.strategy != "naive-min"] + list(failed)
-    slower = [f"{r.problem} {r.wall_s:.1f}/{PEER_S[r.problem]:g} s" for r in rows
-              if r.strategy == "oeg" and r.problem in PEER_S and (r.status != "ok" or r.wall_s >= PEER_S[r.problem])]
-    oeg = [r for r in rows if r.strategy == "oeg" and r.status == "ok"]
-    print("\ntargets:")
-    print(f"  every run finished: {'yes' if not unfinished else 'no: ' + ', '.join(unfinished)}")
-    if oeg:
-        print(f"  oeg faster than the peer on every problem: {'yes' if not slower else 'no: ' + ', '.join(slower)}")
+def _per_call(data: Path, args: argparse.Namespace) -> int:
+    """``--per-call``: the same h* calls through unified-planning and direct, per problem (no strategies)."""
+    from oeg_ros.api import load_pair
+    from oeg_ros.tools.bench_calls import per_call
+
+    print(f"{'problem':<8}{'path':<8}{'calls':>6}{'median_s':>10}{'total_s':>10}", flush=True)
+    for name in expand_problems(args.problems):
+        pfile = problem_file(data, name)
+        try:
+            robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
+            plan, _, _ = robot_call(robot, args.planner, args.timeout)
+        except OegError as err:
+            print(f"{name:<8}error: {err}", flush=True)
+            continue
+        print("\n".join(per_call(name, robot, human, plan, args.timeout)), flush=True)
+    return Exit.OK
+
+
+def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namespace, mode: Mode,
+          pool: Pool | None, t0: float, failed: list[str]) -> Iterator[tuple[str, str, float, Row]]:
+    """Yield (problem, label, robot seconds, row) in problem and strategy order.
+
+    Locally each run goes in turn, its planner calls ``--jobs`` at a time; on
+    a cluster every run is sent at once (one problem's after its robot plan)
+    and read back in the same order.
+    """
+    sent: list[tuple[str, str, float, Pending[Row]]] = []
+    for name, robot, human, planned in loaded:
+        try:
+            plan, cost, robot_s = planned.result() if planned is not None else robot_call(
+                robot, args.planner, args.timeout)
+        except OegError as err:
+            print(f"{name:<8}error: {err}", flush=True)
+            failed.append(f"{name} (no robot plan: {err})")
+            continue
+        for strategy, naive in todo:
+            if naive and args.naive_problems is not None and name not in expand_problems(args.naive_problems):
+                continue
+            label = strategy + (" naive" if naive else "")
+            job = (name, robot, human, plan, cost, strategy)
+            budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
+            opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive}
+            if pool is None:
+                print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
+                yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]
+            else:
+                sent.append((name, label, robot_s, pool.submit(run_strategy, *job, jobs=1, **opts)))
+    for name, label, robot_s, future in sent:
+        yield name, label, robot_s, future.result()
 
 
 def _print_ratios(rows: list[Row]) -> None:
@@ -253,3 +294,16 @@ def _print_ratios(rows: list[Row]) -> None:
                 print(f"  {prob} vs {ours:<12} calls {naive.planner_calls}/{r.planner_calls} = "
                       f"{naive.planner_calls / r.planner_calls:5.1f}x   wall {naive.wall_s:.1f}/{r.wall_s:.1f} = "
                       f"{naive.wall_s / r.wall_s:5.1f}x")
+
+
+def _print_targets(rows: list[Row], failed: Sequence[str] = ()) -> None:
+    """Say, per target of issue 8, whether this run meets it (x_peer is our wall time over the peer's)."""
+    unfinished = [f"{r.problem} {r.strategy} ({r.status})" for r in rows
+                  if r.status != "ok" and r.strategy != "naive-min"] + list(failed)
+    slower = [f"{r.problem} {r.wall_s:.1f}/{PEER_S[r.problem]:g} s" for r in rows
+              if r.strategy == "oeg" and r.problem in PEER_S and (r.status != "ok" or r.wall_s >= PEER_S[r.problem])]
+    oeg = [r for r in rows if r.strategy == "oeg" and r.status == "ok"]
+    print("\ntargets:")
+    print(f"  every run finished: {'yes' if not unfinished else 'no: ' + ', '.join(unfinished)}")
+    if oeg:
+        print(f"  oeg faster than the peer on every problem: {'yes' if not slower else 'no: ' + ', '.join(slower)}")

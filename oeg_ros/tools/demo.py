@@ -30,7 +30,9 @@ from oeg_ros.protocol.timing import StepClock, read_events
 from oeg_ros.resources import demo_dir
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
-NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human", "display": "display"}
+NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human", "display": "display",
+         "recorder": "recorder"}
+RECORDER_WAIT_S = 30.0  # longest wait for the recorder to finish its file once the summary is out
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -50,6 +52,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--clearance-timeout", type=float, default=900.0,
                    help="longest wait of the executor for the explainer, per step")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
+    p.add_argument("--record", metavar="FILE.mcap", default=None,
+                   help="also record every oeg topic to this MCAP file (replay: oeg replay FILE.mcap)")
     p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
     p.add_argument("--display", action="store_true", help="also run the live display and open it in a browser")
@@ -120,17 +124,21 @@ def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, li
              "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"]}),
         "mock_human": node_command("mock_human") + ros_args(
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
-        "rover_executor": node_command("rover_executor") + ros_args(
-            {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "clearance_timeout_s": float(args.clearance_timeout),
-             "min_subscribers": 3 if args.display or args.speak else 2,
-             "timeline_file": timeline["rover_executor"]}),
     }
     if args.display or args.speak:
         # The display serves the page and speaks; it starts before the executor, which waits for it.
         display = node_command("display") + ros_args(
             {"port": args.display_port, "speak": bool(args.speak), "speech_dir": args.speech_dir})
         out = {"display": display, **out}
+    if getattr(args, "record", None):
+        # Before the executor, which then waits for it too: the recording starts with the first step.
+        out["recorder"] = node_command("recorder") + ros_args(
+            {"file": str(Path(args.record).resolve()), "stop_on_summary": True})
+    # Last: the executor starts the plan once every other node listens on /plan_step.
+    out["rover_executor"] = node_command("rover_executor") + ros_args(
+        {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
+         "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": len(out),
+         "timeline_file": timeline["rover_executor"]})
     return out
 
 
@@ -190,11 +198,22 @@ class Demo:
         deadline = time.monotonic() + self.args.run_timeout
         while not self.finished.wait(0.2):
             for name, proc in self.procs.items():
-                if proc.poll() is not None:
+                # The recorder ends by itself, with code 0, once it has recorded the summary.
+                if proc.poll() is not None and not (name == "recorder" and proc.returncode == 0):
                     return name
             if time.monotonic() > deadline:
                 return "timeout"
         return None
+
+    def wait_recorder(self) -> int | None:
+        """Wait (bounded) for the recorder to finish its file after the summary; return its exit code."""
+        proc = self.procs.get("recorder")
+        if proc is None:
+            return None
+        try:
+            return proc.wait(timeout=RECORDER_WAIT_S)
+        except subprocess.TimeoutExpired:
+            return None  # stop() ends it with SIGINT, which finishes the file too
 
     def stop(self) -> None:
         for proc in self.procs.values():
@@ -219,8 +238,12 @@ class Demo:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
-        print("oeg demo: error: --domain-id must be within 0..101 (the safe range on Linux)", file=sys.stderr)
+    # 0..232 is what ROS accepts on Linux; 102..232 can meet ephemeral ports, hence the random default's range.
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        print("oeg demo: error: --domain-id must be within 0..232 (the range ROS accepts on Linux)", file=sys.stderr)
+        return Exit.USAGE
+    if args.record and not Path(args.record).resolve().parent.is_dir():
+        print(f"oeg demo: error: cannot record to {args.record}: its folder does not exist", file=sys.stderr)
         return Exit.USAGE
     demo = Demo(args)
     env = demo.env
@@ -248,6 +271,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"oeg demo: error: {dead} exited with code {code} before the plan finished:", file=sys.stderr)
         print(demo.tail(dead), file=sys.stderr)
         return int(code) if code else Exit.FAILURE
+    if args.record:
+        code = demo.wait_recorder()
+        if code not in (0, None):
+            demo.stop()
+            print(f"oeg demo: error: the recorder exited with code {code}:\n{demo.tail('recorder')}", file=sys.stderr)
+            return int(code)
     demo.stop()
     if demo.summary is None:
         print("oeg demo: error: the mock human ended without a summary", file=sys.stderr)
