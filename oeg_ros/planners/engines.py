@@ -170,6 +170,11 @@ def run_portfolio(
             pause = 0.001
             while procs or pending:
                 now = time.monotonic()
+                # The deadline is checked before any result is read: a search that
+                # finished while this process was descheduled past the budget still
+                # counts as a timeout, so a budget means the same under any load.
+                if now >= deadline:
+                    return Status.TIMEOUT, "", f"timed out after {timeout:g} s", 0.0
                 if step is None and chain:
                     cmd, stdin, env_ = chain.pop(0)
                     step = _start(cmd, stdin, tmp, cpu_limit, env_)
@@ -203,8 +208,6 @@ def run_portfolio(
                     failures.append(f"{name} exit {code}")
                 if not (procs or pending):
                     break
-                if time.monotonic() >= deadline:
-                    return Status.TIMEOUT, "", f"timed out after {timeout:g} s", 0.0
                 time.sleep(pause)
                 pause = min(pause * 2, 0.02)
             return Status.ERROR, "", "; ".join(failures), 0.0
