@@ -12,6 +12,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-jsonschema</exec_depend>
+  <exec_depend>python3-fastjsonschema</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- unified-planning, up-fast-downward and up-symk come from PyPI (see requirements.txt) -->
 

@@ -16,7 +16,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
     ],
-    install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML"],
+    install_requires=["setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "fastjsonschema", "PyYAML"],
     extras_require={"report": ["matplotlib"]},
     zip_safe=True,
     maintainer="oeg_ros developers",

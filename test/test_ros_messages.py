@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from oeg_ros.protocol import messages
 from oeg_ros.core.features import Change
 from oeg_ros.core.model import Step
+from oeg_ros.protocol import messages
 from oeg_ros.protocol.session import Clearance, Explanation
+from oeg_ros.protocol.tracking import is_older
 
 ROOT = Path(__file__).resolve().parent.parent
 CHANGE = {"kind": "precondition", "action": "take_image", "atom": "(calibrated ?c)", "change": "add"}
@@ -66,7 +68,7 @@ def test_changes_on_the_wire_are_the_semantics_json_form() -> None:
     [
         ("not json", "not JSON"),
         ("[1, 2]", "invalid"),
-        ('{"plan_id": "x-1"}', "'steps' is a required property"),
+        ('{"plan_id": "x-1"}', "must contain .*'steps'"),
         (json.dumps({"plan_id": "x-1", "steps": [], "cost": -1, "prefix": []}), "at cost"),
         (json.dumps({"plan_id": "bad id!", "steps": [], "cost": 0, "prefix": []}), "at plan_id"),
     ],
@@ -107,6 +109,37 @@ def test_plan_steps_must_be_indexed_from_zero_in_order() -> None:
 def test_plan_ids_are_ordered_within_one_executor_run() -> None:
     run = messages.new_run_id()
     first, second = messages.plan_id_for(run, 1), messages.plan_id_for(run, 2)
-    assert messages.is_older(first, second) and not messages.is_older(second, first)
-    assert not messages.is_older(first, messages.plan_id_for("otherrun", 2))
-    assert not messages.is_older(first, None)
+    assert is_older(first, second) and not is_older(second, first)
+    assert not is_older(first, messages.plan_id_for("otherrun", 2))
+    assert not is_older(first, None)
+
+
+def test_a_bad_message_is_refused_at_its_first_violation() -> None:
+    # 9000 empty steps: the first one is named, and nothing else is examined or collected.
+    with pytest.raises(messages.MessageError, match="at steps/0: .*must contain"):
+        messages.validate("plan", {"plan_id": "a-1", "steps": [{}] * 9000, "cost": 0, "prefix": []})
+    with pytest.raises(messages.MessageError, match="at steps: .*10000 items"):
+        messages.validate("plan", {"plan_id": "a-1", "steps": [{}] * 80000, "cost": 0, "prefix": []})
+
+
+def test_schemas_are_2020_12_schemas_and_the_fast_check_agrees_with_jsonschema() -> None:
+    import jsonschema
+    from referencing import Registry, Resource
+
+    docs = messages.schema_documents()
+    registry: Registry[Any] = Registry().with_resources((uri, Resource.from_contents(d)) for uri, d in docs.items())
+    bad_step = {"index": -1, "action": "Move", "args": [7]}
+    for schema, payloads in samples().items():
+        doc = docs[messages.schema_uri(schema)]
+        reference = jsonschema.Draft202012Validator(doc, registry=registry)
+        jsonschema.Draft202012Validator.check_schema(doc)
+        variants = [*payloads, *({**p, key: None} for p in payloads for key in p),
+                    *({**p, "step": bad_step} for p in payloads if "step" in p),
+                    *({**p, "extra": 1} for p in payloads), [], "x", {}]
+        for payload in variants:
+            try:
+                messages.validate(schema, payload)
+                fast = True
+            except messages.MessageError:
+                fast = False
+            assert fast == reference.is_valid(payload), (schema, payload)

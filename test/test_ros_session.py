@@ -12,7 +12,7 @@ from oeg_ros import api
 from oeg_ros.core.features import Change, delta
 from oeg_ros.core.model import Step, parse_plan
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.protocol.messages import DuplicateMessage, StaleMessage, changes_json
+from oeg_ros.protocol.messages import DuplicateMessage, ForeignMessage, StaleMessage, changes_json
 from oeg_ros.protocol.observer import Observer
 from oeg_ros.protocol.session import Session
 
@@ -137,9 +137,10 @@ def test_stale_and_duplicate_requests_are_refused(pair: tuple[Any, Any]) -> None
         s.clear("run-2", 0)
     with pytest.raises(DuplicateMessage):
         s.start_plan("run-2", (), PLAN)
-    for old in ("run-1", "other-7"):
-        with pytest.raises(StaleMessage):
-            s.clear(old, 1)
+    with pytest.raises(StaleMessage):
+        s.clear("run-1", 1)
+    with pytest.raises(ForeignMessage):
+        s.clear("other-7", 1)
     with pytest.raises(StaleMessage):
         s.start_plan("run-1", (), PLAN)
 

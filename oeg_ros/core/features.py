@@ -116,6 +116,31 @@ def delta(robot: Model, human: Model) -> tuple[Change, ...]:
     return tuple(sorted(changes, key=lambda c: c.key))
 
 
+def check_vocabulary(model: Model, change: Change) -> None:
+    """Raise ModelError unless ``change`` uses only ``model``'s predicates, actions, parameters and objects.
+
+    A change from outside (a message) that names an undeclared predicate
+    would make every later planner call on the changed model fail; it is
+    refused where it enters instead.
+    """
+    f = change.feature
+    if f.action is not None and f.action not in model.action_map:
+        raise ModelError(f"change names unknown action {f.action!r}")
+    if f.atom is None:
+        return
+    arity = model.predicate_arity
+    name, args = f.atom[0], f.atom[1:]
+    if name not in arity:
+        raise ModelError(f"change names undeclared predicate {name!r}")
+    if len(args) != arity[name]:
+        raise ModelError(f"change uses predicate {name} with {len(args)} arguments; it takes {arity[name]}")
+    params = {p for p, _ in model.action_map[f.action].params} if f.action is not None else set()
+    unknown = [a for a in args if a not in params and a not in model.object_names]
+    if unknown:
+        raise ModelError(f"change names unknown {'parameter' if unknown[0].startswith('?') else 'object'} "
+                         f"{unknown[0]!r} in {f.atom_str()}")
+
+
 def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
     """Return ``model`` + changes as a new model; ``model`` is not mutated.
 
@@ -125,6 +150,8 @@ def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
     ordered = sorted(changes, key=lambda c: c.change != "remove")
     if not ordered:
         return model
+    for ch in ordered:
+        check_vocabulary(model, ch)
     actions = {a.name: a for a in model.actions}
     init, goal = set(model.init), set(model.goal)
     has_costs = model.has_costs

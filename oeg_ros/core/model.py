@@ -101,6 +101,14 @@ class Model:
         return {a.name: a for a in self.actions}
 
     @cached_property
+    def predicate_arity(self) -> dict[str, int]:
+        return {name: len(sig) for name, sig in self.predicates}
+
+    @cached_property
+    def object_names(self) -> frozenset[str]:
+        return frozenset(o for o, _ in self.objects)
+
+    @cached_property
     def uses_negation(self) -> bool:
         return any(a.neg_pre for a in self.actions)
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import uuid
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -39,16 +39,47 @@ TOPICS: dict[str, str] = {
 STEP_STATUSES = ("PENDING", "EXECUTING", "SUCCEEDED", "FAILED", "CANCELLED")
 
 
+# Every dropped message is counted on /diagnostics under its class's ``counter``
+# (a plain MessageError is "invalid"), so each kind of trouble has its own count.
+
+
 class OversizedMessage(MessageError):
     """A payload larger than :data:`MAX_BYTES`; counted apart from malformed ones."""
+
+    counter = "oversized"
 
 
 class StaleMessage(MessageError):
     """A well-formed message about a plan that is no longer current (an old plan_id)."""
 
+    counter = "stale"
+
 
 class DuplicateMessage(MessageError):
     """A well-formed message that repeats one already handled."""
+
+    counter = "duplicate"
+
+
+class ForeignMessage(MessageError):
+    """A well-formed message from an executor run the node does not follow."""
+
+    counter = "foreign"
+
+
+class OutOfTurnMessage(MessageError):
+    """A well-formed message for the current plan that is not consistent with where the plan is.
+
+    For example a PENDING for step 10 while step 2 comes next: acting on it
+    would mark steps 3-9 done that the executor has not run.
+    """
+
+    counter = "out_of_turn"
+
+
+def counter_of(err: MessageError) -> str:
+    """Return the /diagnostics counter a dropped message is counted under."""
+    return str(getattr(err, "counter", "invalid"))
 
 
 def schema_dir() -> Path:
@@ -61,29 +92,57 @@ def schema_dir() -> Path:
 
 
 @cache
-def _validator(schema: str) -> Any:
-    import jsonschema
-    from referencing import Registry, Resource
+def schema_documents() -> dict[str, dict[str, Any]]:
+    """Return every schema of msg_schemas/ by its ``$id``."""
+    docs = {}
+    for path in sorted(schema_dir().glob("*.json")):
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        docs[doc["$id"]] = doc
+    return docs
+
+
+def schema_uri(schema: str) -> str:
+    return f"https://oeg-ros.example.org/msg_schemas/{schema}.json"
+
+
+@cache
+def _validator(schema: str) -> Callable[[Any], Any]:
+    """Return the compiled check of one schema.
+
+    fastjsonschema turns a schema into Python code that stops at the first
+    violation: checking a message costs about as much as parsing it, and a
+    bad message costs less than a good one. (jsonschema's validator took
+    1.7 s for a valid 3000-step plan and collected every error of a bad
+    one, 7.7 s and 851 MB for 80000 empty steps.) The schemas use only
+    keywords that mean the same in drafts 7 and 2020-12; the tests check
+    them against the 2020-12 metaschema with jsonschema.
+    """
+    import fastjsonschema
 
     if schema not in SCHEMAS:
         raise MessageError(f"unknown message schema {schema!r}")
-    root = schema_dir()
-    docs = {p.stem: json.loads(p.read_text(encoding="utf-8")) for p in root.glob("*.json")}
-    registry: Registry[Any] = Registry().with_resources(
-        (doc["$id"], Resource.from_contents(doc)) for doc in docs.values()
-    )
-    cls = jsonschema.validators.validator_for(docs[schema])
-    cls.check_schema(docs[schema])
-    return cls(docs[schema], registry=registry)
+    docs = schema_documents()
+
+    def resolve(uri: str) -> dict[str, Any]:
+        try:
+            return docs[uri]
+        except KeyError:
+            raise MessageError(f"message schema refers to unknown {uri}") from None
+
+    check: Callable[[Any], Any] = fastjsonschema.compile(docs[schema_uri(schema)], handlers={"https": resolve},
+                                                         use_default=False)
+    return check
 
 
 def validate(schema: str, payload: Any) -> None:
     """Raise MessageError naming the first violation unless ``payload`` matches ``schema``."""
-    errors = sorted(_validator(schema).iter_errors(payload), key=lambda e: list(e.absolute_path))
-    if errors:
-        err = errors[0]
-        where = "/".join(str(p) for p in err.absolute_path) or "(root)"
-        raise MessageError(f"{schema} message invalid at {where}: {err.message[:300]}")
+    import fastjsonschema
+
+    try:
+        _validator(schema)(payload)
+    except fastjsonschema.JsonSchemaValueException as err:
+        where = "/".join(str(p) for p in (err.path or [])[1:]) or "(root)"
+        raise MessageError(f"{schema} message invalid at {where}: {err.message[:300]}") from None
 
 
 def encode(schema: str, payload: Mapping[str, Any]) -> str:
@@ -117,15 +176,6 @@ def new_run_id() -> str:
 def plan_id_for(run: str, seq: int) -> str:
     """Return a plan_id unique to this executor run: a new one after every replan."""
     return f"{run}-{seq}"
-
-
-def is_older(plan_id: str, than: str | None) -> bool:
-    """Tell whether ``plan_id`` is an earlier plan of the same executor run as ``than``."""
-    if than is None:
-        return False
-    run, _, seq = plan_id.rpartition("-")
-    run2, _, seq2 = than.rpartition("-")
-    return bool(run) and run == run2 and seq.isdigit() and seq2.isdigit() and int(seq) < int(seq2)
 
 
 def step_json(index: int, step: Step | None) -> dict[str, Any]:

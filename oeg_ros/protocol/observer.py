@@ -4,10 +4,15 @@ The observer holds its own human model and every change it has been told
 (on /explanation) or has learned elsewhere (/human_model/update). At each
 step it judges, with the core's :class:`Judge`, whether that step is
 explicable to it at that moment; an inexplicable step is a surprise.
+
+Like the explainer it follows one executor run (a
+:class:`~oeg_ros.protocol.tracking.PlanTracker`), judges each step once and
+in order, and keeps every per-plan structure bounded (evictions counted).
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,7 +22,13 @@ from oeg_ros.core.explicability import Judge, Mode
 from oeg_ros.core.features import Change, apply_changes
 from oeg_ros.core.model import Model, Step
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.protocol.messages import DuplicateMessage, MessageError, StaleMessage, is_older, step_json
+from oeg_ros.protocol.messages import DuplicateMessage, MessageError, OutOfTurnMessage, StaleMessage, step_json
+from oeg_ros.protocol.tracking import PlanTracker
+
+OFFER_LIMIT = 8
+"""Plans received but not yet started that are kept (a replan comes one at a time)."""
+HELD_LIMIT = 1024
+"""Explanations held for a step still to come (or a plan not yet received)."""
 
 
 @dataclass
@@ -27,26 +38,41 @@ class Tally:
     steps: int = 0
     explanations: int = 0
     plans: int = 0
-    surprised_at: list[dict[str, Any]] = field(default_factory=list)
+    surprises: int = 0
+    surprised_at: list[dict[str, Any]] = field(default_factory=list)  # the first SURPRISES_LISTED
+
+
+SURPRISES_LISTED = 100  # the summary names this many surprising steps, and counts them all
 
 
 class Observer:
     """The human model plus what it was told; judges each step as it is executed."""
 
-    def __init__(self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST) -> None:
+    def __init__(self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST, follow: str = "") -> None:
         self.human, self.oracle, self.mode = human, oracle, Mode(mode)
         self.changes: set[Change] = set()  # everything it knows now
         self.told: set[Change] = set()  # what explanations told it
         self.model = human
-        self.plan_id: str | None = None
+        self.tracker = PlanTracker(follow)
         self.prefix: tuple[Step, ...] = ()
         self.steps: tuple[Step, ...] = ()
-        self.retired: set[str] = set()
-        self.offered: dict[str, tuple[tuple[Step, ...], tuple[Step, ...]]] = {}
-        self.held: dict[tuple[str, int], tuple[tuple[Change, ...], Any]] = {}
-        self.heard: set[tuple[str, int]] = set()
+        self.offered: OrderedDict[str, tuple[tuple[Step, ...], tuple[Step, ...]]] = OrderedDict()
+        self.held: OrderedDict[tuple[str, int], tuple[tuple[Change, ...], Any]] = OrderedDict()
+        self.heard: set[tuple[str, int]] = set()  # of the current plan
+        self.judged: set[int] = set()  # steps of the current plan judged already
+        self.summarized = False  # the current plan's summary was given
         self.tally = Tally()
         self._judge: Judge | None = None
+        self._evicted = 0
+
+    @property
+    def plan_id(self) -> str | None:
+        return self.tracker.current
+
+    @property
+    def evicted(self) -> int:
+        """How many remembered plans or held explanations were dropped to keep within the bounds."""
+        return self._evicted + self.tracker.evicted
 
     @property
     def features(self) -> int:
@@ -54,14 +80,20 @@ class Observer:
 
     def offer(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
         """Take in a plan; it becomes current when its first step is seen (messages may overtake)."""
-        if plan_id == self.plan_id or plan_id in self.offered:
+        if plan_id in self.offered:
             raise DuplicateMessage(f"plan {plan_id} was received already")
-        if self.is_stale(plan_id):
-            raise StaleMessage(f"plan {plan_id} was replaced already")
+        self.tracker.check_new(plan_id)
         self.offered[plan_id] = (tuple(prefix), tuple(steps))
+        while len(self.offered) > OFFER_LIMIT:
+            old, _ = self.offered.popitem(last=False)
+            self.tracker.retire(old)
+            self._evicted += 1
 
     def is_stale(self, plan_id: str) -> bool:
-        return plan_id in self.retired or is_older(plan_id, self.plan_id)
+        return self.tracker.is_stale(plan_id)
+
+    def follows(self, plan_id: str) -> bool:
+        return self.tracker.follows(plan_id)
 
     def knows(self, plan_id: str) -> bool:
         return plan_id == self.plan_id or plan_id in self.offered
@@ -72,39 +104,47 @@ class Observer:
         Explanations still held for other plans (an old plan's, or a late
         joiner's history) are taken in now: the person heard them earlier.
         """
-        if self.is_stale(plan_id):
-            raise StaleMessage(f"message for the old plan {plan_id}")
         if plan_id == self.plan_id:
             return []
+        self.tracker.check_followed(plan_id)
+        if self.is_stale(plan_id):
+            raise StaleMessage(f"message for the old plan {plan_id}")
         if plan_id not in self.offered:
             raise StaleMessage(f"message for plan {plan_id}, which was never received")
-        if self.plan_id is not None:
-            self.retired.add(self.plan_id)
+        self.tracker.adopt(plan_id)
         for old in [k for k in self.offered if k != plan_id]:
-            self.retired.add(old)
+            self.tracker.retire(old)
             del self.offered[old]
         self.prefix, self.steps = self.offered.pop(plan_id)
-        self.plan_id = plan_id
+        self.heard, self.judged, self.summarized = set(), set(), False
         self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode)
         self.tally.plans += 1
         return self._take(lambda key: key[0] != plan_id)
 
     def check_plan(self, plan_id: str) -> None:
         if plan_id != self.plan_id:
+            self.tracker.check_followed(plan_id)
             raise StaleMessage(f"message for plan {plan_id}, not the current plan {self.plan_id}")
 
     def receive(self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None) -> None:
         """Hold one explanation until its step comes (see :meth:`due`)."""
         key = (plan_id, index)
+        self.tracker.check_followed(plan_id)
         if self.is_stale(plan_id):
             raise StaleMessage(f"explanation for the old plan {plan_id}")
         if key in self.heard or key in self.held:
             raise DuplicateMessage(f"explanation for step {index} of plan {plan_id} received already")
+        known = self.steps if plan_id == self.plan_id else self.offered.get(plan_id, (None, None))[1]
+        if known is not None and index > len(known):
+            raise MessageError(f"explanation for step {index}, beyond the end of plan {plan_id}")
         try:
             apply_changes(self.model, changes)
         except ModelError as err:
             raise MessageError(f"explanation cannot apply to the human model: {err}") from None
         self.held[key] = (tuple(changes), note)
+        while len(self.held) > HELD_LIMIT:
+            self.held.popitem(last=False)
+            self._evicted += 1
 
     def due(self, plan_id: str, index: int) -> list[Any]:
         """Apply the held explanations of this plan up to step ``index``; return their notes in order.
@@ -121,7 +161,8 @@ class Observer:
             changes, note = self.held.pop(key)
             self._apply(changes)
             self.told.update(changes)
-            self.heard.add(key)
+            if key[0] == self.plan_id:
+                self.heard.add(key)
             self.tally.explanations += 1
             notes.append(note)
         return notes
@@ -149,19 +190,45 @@ class Observer:
     def step(self, index: int) -> Step | None:
         return self.steps[index] if index < len(self.steps) else None
 
-    def judge(self, plan_id: str, index: int) -> bool:
-        """Return whether step ``index`` is explicable now; count it (and any surprise)."""
+    def check_turn(self, plan_id: str, index: int) -> None:
+        """Raise unless step ``index`` of the current plan is the one to judge next.
+
+        Each step is judged once, in order; only the first step judged of a
+        plan may be any step (a mock human started mid-plan joins there).
+        """
         self.check_plan(plan_id)
         if not 0 <= index <= len(self.steps) or self._judge is None:
             raise MessageError(f"step {index} is not in plan {plan_id}")
+        if index in self.judged:
+            raise DuplicateMessage(f"step {index} of plan {plan_id} was judged already")
+        nxt = max(self.judged) + 1 if self.judged else index
+        if index != nxt:
+            raise OutOfTurnMessage(f"EXECUTING for step {index} of plan {plan_id}, but step {nxt} comes next")
+
+    def check_end(self, plan_id: str) -> None:
+        """Raise unless the end of the current plan was judged and its summary not given yet."""
+        self.check_plan(plan_id)
+        if self.summarized:
+            raise DuplicateMessage(f"plan {plan_id} was summarised already")
+        if len(self.steps) not in self.judged:
+            raise OutOfTurnMessage(f"end of plan {plan_id} reported before its end was executed")
+
+    def judge(self, plan_id: str, index: int) -> bool:
+        """Return whether step ``index`` is explicable now; count it (and any surprise)."""
+        self.check_turn(plan_id, index)
+        assert self._judge is not None
+        self.judged.add(index)
         ok = self._judge.explicable(self.model, len(self.prefix) + index)
         if index < len(self.steps):
             self.tally.steps += 1
         if not ok:
+            self.tally.surprises += 1
+        if not ok and len(self.tally.surprised_at) < SURPRISES_LISTED:
             self.tally.surprised_at.append(dict(step_json(index, self.step(index)), plan_id=plan_id))
         return ok
 
     def summary(self) -> dict[str, Any]:
+        self.summarized = True
         t = self.tally
         return {
             "kind": "summary",
@@ -169,7 +236,7 @@ class Observer:
             "steps": t.steps,
             "explanations": t.explanations,
             "features": self.features,
-            "surprises": len(t.surprised_at),
+            "surprises": t.surprises,
             "surprised_at": [{k: v for k, v in s.items() if k != "plan_id"} for s in t.surprised_at],
             "plans": t.plans,
         }

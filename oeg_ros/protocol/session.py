@@ -29,12 +29,13 @@ from oeg_ros.core.strategies import STRATEGIES, Reconciler, sort_changes
 from oeg_ros.protocol.messages import (
     DuplicateMessage,
     MessageError,
+    OutOfTurnMessage,
     StaleMessage,
     changes_from_json,
     changes_json,
-    is_older,
     step_json,
 )
+from oeg_ros.protocol.tracking import PlanTracker
 
 # The explainer also runs without explaining ("none"), to show what would surprise.
 NODE_STRATEGIES = (*STRATEGIES, "none")
@@ -100,6 +101,7 @@ class Session:
         mode: Mode | str = Mode.TIE_ROBUST,
         narrator: Narrator | None = None,
         log: Log | None = None,
+        follow: str = "",
     ) -> None:
         if strategy not in NODE_STRATEGIES:
             raise UsageError(f"unknown strategy {strategy!r}; choose one of {', '.join(NODE_STRATEGIES)}")
@@ -108,10 +110,9 @@ class Session:
         self.narrator = narrator or Narrator(robot)
         self.delta = frozenset(delta(robot, human))
         self.known: set[Change] = set()
-        self.plan_id: str | None = None
+        self.tracker = PlanTracker(follow)  # whose plans are adopted; which are stale
         self.prefix: tuple[Step, ...] = ()
         self.steps: tuple[Step, ...] = ()
-        self.retired: set[str] = set()
         self.given: dict[int, Explanation] = {}
         self.earlier: dict[int, tuple[Change, ...]] = {}  # steps explained by an earlier explainer
         self.cleared: set[int] = set()
@@ -131,15 +132,14 @@ class Session:
     def n(self) -> int:
         return len(self.steps)
 
+    @property
+    def plan_id(self) -> str | None:
+        return self.tracker.current
+
     def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
         """Adopt a new plan and compute its whole sequence of sub-explanations."""
-        if plan_id == self.plan_id:
-            raise DuplicateMessage(f"plan {plan_id} is already the current plan")
-        if self.is_stale(plan_id):
-            raise StaleMessage(f"plan {plan_id} was replaced already")
-        if self.plan_id is not None:
-            self.retired.add(self.plan_id)
-        self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
+        self.tracker.adopt(plan_id)  # raises for the current, a stale or another run's plan
+        self.prefix, self.steps = tuple(prefix), tuple(steps)
         self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
         full = self.prefix + self.steps
         try:
@@ -198,13 +198,14 @@ class Session:
     # -- requests ---------------------------------------------------------------
     def is_stale(self, plan_id: str) -> bool:
         """Tell whether ``plan_id`` names a plan that was replaced (seen, or older in the same run)."""
-        return plan_id in self.retired or is_older(plan_id, self.plan_id)
+        return self.tracker.is_stale(plan_id)
+
+    def follows(self, plan_id: str) -> bool:
+        return self.tracker.follows(plan_id)
 
     def check_plan(self, plan_id: str) -> None:
-        """Raise StaleMessage unless ``plan_id`` is the current plan."""
-        if plan_id != self.plan_id:
-            what = "an old" if self.is_stale(plan_id) else "an unknown"
-            raise StaleMessage(f"message for {what} plan {plan_id} (current: {self.plan_id})")
+        """Raise StaleMessage (ForeignMessage for another run) unless ``plan_id`` is the current plan."""
+        self.tracker.check_current(plan_id)
 
     def sync(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]]) -> bool:
         """Adopt what the executor says was explained before step ``index``; recompute if that is news.
@@ -216,10 +217,12 @@ class Session:
         clearing it).
         """
         self.check_plan(plan_id)
+        self.check_turn(plan_id, index)
         news = False
         for rec in record:
             changes = self._in_delta(changes_from_json(rec["changes"]), "executor record")
-            if rec["plan_id"] == plan_id and rec["index"] not in self.given and changes:
+            mine = rec["plan_id"] == plan_id and rec["index"] <= self.n
+            if mine and rec["index"] not in self.given and changes:
                 self.earlier.setdefault(rec["index"], tuple(changes))
             for c in changes:
                 if c not in self.known:
@@ -235,6 +238,36 @@ class Session:
             self._log("info", f"plan {plan_id}: resuming from step {index} with {len(self.known)} changes known")
             self._compute(index)
         return news
+
+    def check_turn(self, plan_id: str, index: int) -> None:
+        """Raise unless a PENDING for step ``index`` is consistent with the steps cleared so far.
+
+        A PENDING is acted on only for the step that comes next. The one
+        exception is the first PENDING of a plan this process has cleared
+        nothing of: that is where the executor is (a restarted explainer joins
+        mid-plan), and what came before is taken from the executor's record.
+        """
+        if index > self.n:
+            raise MessageError(f"step {index} is beyond the end of plan {plan_id} ({self.n} steps)")
+        if index in self.cleared:
+            raise DuplicateMessage(f"step {index} of plan {plan_id} is already cleared")
+        nxt = self._next_index()
+        if self.cleared and index != nxt:
+            raise OutOfTurnMessage(f"PENDING for step {index} of plan {plan_id}, but step {nxt} comes next")
+
+    def passed(self, plan_id: str, index: int) -> None:
+        """Note that the executor ran step ``index`` without waiting for our clearance (its timeout).
+
+        The step counts as cleared, so the next PENDING is in turn; what was
+        meant to be said there is recomputed for the steps after it.
+        """
+        self.check_plan(plan_id)
+        if index in self.cleared:
+            return  # we cleared it after all, late: nothing to catch up on
+        self.check_turn(plan_id, index)
+        self.cleared.add(index)
+        if self.schedule and self.schedule.get(index):
+            self._compute(index + 1)
 
     def clear(self, plan_id: str, index: int) -> Clearance:
         """Return what to publish for PENDING step ``index``: its sub-explanation (if any), then clearance."""

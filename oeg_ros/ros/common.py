@@ -49,7 +49,15 @@ QOS: dict[str, QoSProfile] = {
     "/human/feedback": EVENTS,
     "/human_model/update": LATCHED_LOG,
 }
-COUNTERS = ("invalid", "oversized", "stale", "duplicate", "timeouts")
+# Dropped messages are counted by kind (see messages.counter_of); "evicted" counts
+# entries a bounded structure let go of, "errors" unexpected failures.
+# What a node reads: like QOS, but /plan keeps a burst (the writer still latches
+# only its last plan), so every plan message of a burst is seen and counted.
+READ_QOS: dict[str, QoSProfile] = {**QOS, "/plan": QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=32,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)}
+COUNTERS = ("invalid", "oversized", "stale", "duplicate", "foreign", "out_of_turn", "evicted", "timeouts")
 
 
 class Diagnostics:
@@ -69,6 +77,15 @@ class Diagnostics:
         with self._lock:
             self.counts[key] = self.counts.get(key, 0) + n
         self.publish()
+
+    def set_count(self, key: str, value: int) -> None:
+        """Set a counter the caller keeps itself (e.g. the session's planner timeouts)."""
+        with self._lock:
+            self.counts[key] = int(value)
+
+    def get(self, key: str) -> int:
+        with self._lock:
+            return self.counts.get(key, 0)
 
     def set(self, key: str, value: Any) -> None:
         with self._lock:
@@ -130,18 +147,11 @@ class JsonNode(Node):
                 return
             self.guard(topic, handler, payload)
 
-        self.create_subscription(String, topic, callback, QOS[topic])
+        self.create_subscription(String, topic, callback, READ_QOS[topic])
 
     def drop(self, topic: str, err: MessageError) -> None:
         """Log and count a message that is dropped; the node keeps serving."""
-        if isinstance(err, messages.OversizedMessage):
-            key = "oversized"
-        elif isinstance(err, messages.StaleMessage):
-            key = "stale"
-        elif isinstance(err, messages.DuplicateMessage):
-            key = "duplicate"
-        else:
-            key = "invalid"
+        key = messages.counter_of(err)
         self.get_logger().warning(f"dropped {key} message on {topic}: {err}")
         self.diag.count(key)
 

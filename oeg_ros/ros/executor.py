@@ -16,11 +16,12 @@ import time
 from typing import Any
 
 from oeg_ros import api
-from oeg_ros.core.errors import OegError
+from oeg_ros.core.errors import MessageError, OegError, UsageError
 from oeg_ros.core.model import Step, read_plan
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
+from oeg_ros.protocol.receipts import Receipts
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for
 
@@ -41,10 +42,14 @@ class RoverExecutor(JsonNode):
         self.clearance_timeout = self.param("clearance_timeout_s", 120.0, "longest wait for a clearance")
         self.announce_period = self.param("announce_period_s", 1.0, "re-announce a PENDING step this often")
         self.fail_at_step = self.param("fail_at_step", -1, "inject a failure at this step of the first plan (-1 off)")
+        self.fail_every = self.param("fail_every", 0, "inject a failure every this many executed steps (0 off)")
+        self.missions = self.param("missions", 1, "run the mission this many times, each from the initial state")
         self.min_subscribers = self.param("min_subscribers", 0, "start once /plan_step has this many subscribers")
         self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
         if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
-            raise OegError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
+            raise UsageError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
+        if self.fail_every < 0 or self.missions < 1:
+            raise UsageError("fail_every must be >= 0 and missions >= 1")
         self.robot = api.load_pair(dom, prob)[0]
         self.oracle = oracle or api.make_oracle(planner, timeout)
         given = read_plan(plan_file) if plan_file else None
@@ -58,7 +63,7 @@ class RoverExecutor(JsonNode):
         # explaining a step and clearing it must not repeat the explanation once restarted.
         self.json_subscription("/explanation", self.on_explanation)
         self.run_id = messages.new_run_id()
-        self.record: list[dict[str, Any]] = []  # receipts: every explanation heard or cleared with, this run
+        self.receipts = Receipts()  # what was explained in this run (bounded), sent with every PENDING
         self.done = threading.Event()
         self.exit_code = 0
         self._cond = threading.Condition()
@@ -96,23 +101,32 @@ class RoverExecutor(JsonNode):
         raise messages.StaleMessage(f"clearance for step {key[1]}, which is not the step waiting")
 
     def on_explanation(self, payload: dict[str, Any]) -> None:
+        # Explanations of other runs (e.g. the latched log of an earlier executor) are not ours to record.
         if payload["plan_id"].startswith(self.run_id + "-"):
             self._receipt(payload["plan_id"], payload["step"]["index"], payload["changes"])
 
     def _receipt(self, plan_id: str, index: int, changes: list[dict[str, Any]]) -> None:
         with self._cond:
-            if changes and not any(r["plan_id"] == plan_id and r["index"] == index for r in self.record):
-                self.record.append({"plan_id": plan_id, "index": index, "changes": changes})
+            before = self.receipts.evicted
+            try:
+                self.receipts.add(plan_id, index, changes)
+            finally:
+                evicted = self.receipts.evicted - before
+        if evicted:
+            self.get_logger().warning(f"record of explanations full: {evicted} oldest receipt(s) dropped")
+            self.diag.set_count("evicted", self.receipts.evicted)
+            self.diag.publish()
 
     def _await_clearance(self, plan_id: str, index: int, step: Step | None) -> dict[str, Any] | None:
         """Announce the step PENDING until cleared or the timeout passes; return the clearance."""
         with self._cond:
             self._waiting, self._clearance = (plan_id, index), None
+            self.receipts.reach(index)
         deadline = time.monotonic() + self.clearance_timeout
         attempt = 0
         while True:
             with self._cond:
-                record = list(self.record)
+                record = self.receipts.record()
             self._publish_step(plan_id, index, step, "PENDING", attempt=attempt, record=record)
             if not self.wait_for_explainer:
                 return None
@@ -130,7 +144,10 @@ class RoverExecutor(JsonNode):
             )
             self.diag.count("timeouts")
         elif got is not None:
-            self._receipt(plan_id, index, got["changes"])
+            try:
+                self._receipt(plan_id, index, got["changes"])
+            except MessageError as err:
+                self.drop("/explainer/status", err)
         return got
 
     # -- the mission ------------------------------------------------------------------
@@ -165,12 +182,14 @@ class RoverExecutor(JsonNode):
         state = self.robot.init
         executed: list[Step] = []
         steps, cost, seq, replaces, reason = self.steps, self.cost, 1, None, ""
-        failed_once = False
+        failed_once, mission, done_steps = False, 1, 0
         self._wait_for_subscribers()
         while not self._stop.is_set():
             plan_id = messages.plan_id_for(self.run_id, seq)
             with self._cond:
                 self._plan_id = plan_id
+                self.receipts.new_plan(plan_id, len(steps))
+                self.diag.set_count("evicted", self.receipts.evicted)
             self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason))
             self.get_logger().info(f"plan {plan_id}: {len(steps)} steps, cost {cost}")
             failed_at = None
@@ -183,20 +202,27 @@ class RoverExecutor(JsonNode):
                                    cleared=got is not None, explained=bool(got and got["changes"]))
                 if step is not None and self._stop.wait(self.step_duration):
                     return
-                if step is not None and index == self.fail_at_step and not failed_once:
-                    failed_once, failed_at = True, index
+                every = self.fail_every > 0 and step is not None and (done_steps + 1) % self.fail_every == 0
+                if step is not None and (every or (index == self.fail_at_step and not failed_once)):
+                    failed_once, failed_at, done_steps = True, index, done_steps + 1
                     self._publish_step(plan_id, index, step, "FAILED", message="injected failure")
                     self.get_logger().warning(f"step {index} {step.text()} failed (injected); replanning")
                     break
                 if step is not None:
                     state = self.robot.ground(step).apply(state)
                     executed.append(step)
+                    done_steps += 1
                 self._publish_step(plan_id, index, step, "SUCCEEDED")
+            seq, replaces = seq + 1, plan_id
             if failed_at is None:
                 self.get_logger().info(f"plan {plan_id} complete")
-                return
+                if mission >= self.missions:
+                    return
+                # Another mission: the world starts again from the problem's initial state.
+                mission, state, executed = mission + 1, self.robot.init, []
+                steps, cost, reason = self.steps, self.cost, f"mission {mission} of {self.missions}"
+                continue
             steps, cost = api.robot_plan(self.oracle, self.robot.with_init(state), None)
-            seq, replaces = seq + 1, plan_id
             reason = f"step {failed_at} failed"
 
 

@@ -39,6 +39,8 @@ class Explainer(JsonNode):
         mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
         planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
+        follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
+                            "run of the first plan adopted; '*': any run, the latest plan takes over")
         phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
                              "auto: the demo's phrases on the demo robot model, else generic")
         if mode not in MODES:
@@ -49,12 +51,14 @@ class Explainer(JsonNode):
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         narrator = Narrator(robot, api.load_phrases(phrases or None))
         self.session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
-                               log=self._log)
+                               log=self._log, follow=follow)
         self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
         self.worker = Worker(self, "explainer-worker")
-        self._parked: dict[str, dict[str, Any]] = {}  # PENDING for a plan not received yet
+        # The latest PENDING for a plan not received yet (one: the executor waits on one step at a time).
+        self._parked: dict[str, Any] | None = None
+        self._parked_evicted = 0
         self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
         self.json_subscription("/plan_step", self.on_step)
         self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
@@ -75,6 +79,8 @@ class Explainer(JsonNode):
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":
             self.worker.put("/plan_step", self._pending, payload)
+        elif payload["status"] == "EXECUTING" and payload.get("cleared") is False:
+            self.worker.put("/plan_step", self._passed, payload)
 
     # -- worker jobs -----------------------------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
@@ -82,17 +88,22 @@ class Explainer(JsonNode):
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
         self.session.start_plan(plan_id, prefix, steps)
         self._publish_counts()
-        self._parked = {k: v for k, v in self._parked.items() if k == plan_id}
-        parked = self._parked.pop(plan_id, None)
-        if parked is not None:
+        parked, self._parked = self._parked, None
+        if parked is not None and parked["plan_id"] == plan_id:
             self._pending(parked)
+        elif parked is not None:
+            self.drop("/plan_step", messages.StaleMessage(f"PENDING for plan {parked['plan_id']}, never received"))
 
     def _pending(self, payload: dict[str, Any]) -> None:
         s = self.session
         plan_id, index = payload["plan_id"], payload["step"]["index"]
         repeat = payload.get("attempt", 0) > 0
-        if plan_id != s.plan_id and not s.is_stale(plan_id):
-            self._parked[plan_id] = payload  # its /plan is on the way (or we were just restarted)
+        if plan_id != s.plan_id and s.follows(plan_id) and not s.is_stale(plan_id):
+            # Its /plan is on the way (or we were just restarted): keep the latest such PENDING only.
+            if self._parked is not None and self._parked["plan_id"] != plan_id:
+                self._parked_evicted += 1
+                self._publish_counts()
+            self._parked = payload
             return
         if repeat and (s.is_stale(plan_id) or index in s.cleared):
             return  # a re-announcement sent while we were still computing: already answered
@@ -110,6 +121,9 @@ class Explainer(JsonNode):
             self.diag.count("fallbacks")
             self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
 
+    def _passed(self, payload: dict[str, Any]) -> None:
+        self.session.passed(payload["plan_id"], payload["step"]["index"])
+
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
         self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; remaining plan recomputed")
@@ -117,7 +131,8 @@ class Explainer(JsonNode):
 
     def _publish_counts(self) -> None:
         s = self.session
-        self.diag.counts["timeouts"] = s.timeouts
+        self.diag.set_count("timeouts", s.timeouts)
+        self.diag.set_count("evicted", s.tracker.evicted + self._parked_evicted)
         self.diag.set("planner_errors", s.planner_errors)
         self.diag.set("plan_id", s.plan_id or "")
         self.diag.set("known_changes", len(s.known))

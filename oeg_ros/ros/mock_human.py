@@ -41,13 +41,15 @@ class MockHuman(JsonNode):
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
         mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
         self.transcript = self.param("transcript", False, "print the person's view on stdout")
+        follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
+                            "run of the first plan seen; '*': any run")
         self.explanation_wait = self.param("explanation_wait_s", 10.0,
                                            "longest wait for a message another one overtook (e.g. the "
                                            "explanation the executor says was given for a step)")
         if mode not in MODES:
             raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
         human = api.load_pair(rd, rp, hd, hp or None)[1]
-        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode)
+        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode, follow)
         self.summaries: list[dict[str, Any]] = []
         self._plans: dict[str, dict[str, Any]] = {}
         self.pub_feedback = self.json_publisher("/human/feedback")
@@ -72,12 +74,24 @@ class MockHuman(JsonNode):
     # -- worker jobs -----------------------------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
-        self.observer.offer(plan_id, prefix, steps)
-        self._plans[plan_id] = payload
+        try:
+            self.observer.offer(plan_id, prefix, steps)
+        finally:
+            self._count_evicted()
+        # Only what a transcript line needs, for the plans still offered.
+        self._plans = {k: v for k, v in self._plans.items() if k in self.observer.offered}
+        self._plans[plan_id] = {"cost": payload["cost"], "reason": payload.get("reason", "")}
+
+    def _count_evicted(self) -> None:
+        self.diag.set_count("evicted", self.observer.evicted)
 
     def _explanation(self, payload: dict[str, Any]) -> None:
         changes = messages.changes_from_json(payload["changes"])
-        self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload)
+        note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
+        try:
+            self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, note)
+        finally:
+            self._count_evicted()
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.observer.learn(messages.changes_from_json(payload["changes"]))
@@ -91,7 +105,7 @@ class MockHuman(JsonNode):
     def _step(self, payload: dict[str, Any]) -> None:
         obs = self.observer
         plan_id, index, status = payload["plan_id"], payload["step"]["index"], payload["status"]
-        if not obs.is_stale(plan_id) and not obs.knows(plan_id):
+        if obs.follows(plan_id) and not obs.is_stale(plan_id) and not obs.knows(plan_id):
             self._await(lambda: obs.knows(plan_id), "/plan", PLAN_WAIT_S)  # the plan message may be overtaken
         was = obs.plan_id
         notes = obs.switch(plan_id)
@@ -102,6 +116,7 @@ class MockHuman(JsonNode):
         self._tell(notes)
         step = obs.step(index)
         if status == "EXECUTING":
+            obs.check_turn(plan_id, index)  # each step once, in order
             if payload.get("explained") and not obs.has_received(plan_id, index):
                 self._await(lambda: obs.has_received(plan_id, index), "/explanation", self.explanation_wait)
             self._tell(obs.due(plan_id, index))
@@ -118,6 +133,7 @@ class MockHuman(JsonNode):
         elif status == "FAILED":
             self.say(f"       step {index} failed: {payload.get('message', '')}")
         elif status == "SUCCEEDED" and step is None:
+            obs.check_end(plan_id)
             summary = obs.summary()
             self.summaries.append(summary)
             self.pub_feedback(summary)
