@@ -61,6 +61,13 @@ def make_oracle(
     )
 
 
+def stop_planners() -> int:
+    """End every planner process this process is waiting on (on SIGTERM or shutdown)."""
+    from oeg_ros.planners.pddl_io import stop_planners as stop
+
+    return stop()
+
+
 def robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step] | None) -> tuple[tuple[Step, ...], int]:
     """Return (π*, cost): the given plan checked valid and optimal in M^R, or a fresh optimal plan."""
     if plan is not None:
@@ -70,7 +77,7 @@ def robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step] | None) -> tup
     # input gives the same robot plan (and so the same story) every run.
     res = oracle.returned_plan(robot, robot.init)
     if not res.solvable or res.plan is None or res.cost is None:
-        raise PlanError("the robot model M^R has no plan to its goal")
+        raise ModelError("the robot model M^R has no plan to its goal (unsolvable)")
     return res.plan, res.cost
 
 

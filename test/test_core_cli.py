@@ -295,3 +295,70 @@ def test_planner_timeout_is_a_planner_failure(capsys: pytest.CaptureFixture[str]
     assert code == Exit.PLANNER == 5
     assert "planner failure" in err and "timed out" in err
     assert out == ""
+
+
+# -- bad input named, in every form (issue 9) ------------------------------------------------
+
+
+def test_plan_or_phrase_file_that_is_not_utf8_is_named_with_its_exit_code(capsys: pytest.CaptureFixture[str],
+                                                                         scenario: Any, tmp_path: Path) -> None:
+    latin1 = tmp_path / "latin1.txt"
+    latin1.write_bytes("(move a b) ; d\xe9j\xe0\n".encode("latin-1"))
+    code, _, err = oeg(capsys, "explain", *model_args(scenario("end-goal")), "--plan", latin1, "--quiet")
+    assert code == Exit.BAD_PLAN and str(latin1) in err and "not UTF-8" in err
+    code, _, err = oeg(capsys, "explain", *model_args(scenario("keys")), "--phrases", latin1, "--quiet")
+    assert code == Exit.BAD_MODEL and str(latin1) in err and "not UTF-8" in err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["explain", "plan"])
+@pytest.mark.parametrize("value", ["0", "-5", "nan"])
+def test_timeout_must_be_above_zero(capsys: pytest.CaptureFixture[str], scenario: Any, command: str,
+                                    value: str) -> None:
+    f = scenario("keys").files
+    models = (model_args(scenario("keys")) if command == "explain"
+              else ["--domain", f["robot_domain"], "--problem", f["robot_problem"]])
+    code, out, err = oeg(capsys, command, *models, "--timeout", value)
+    assert code == Exit.USAGE and "--timeout" in err and "above 0" in err and out == ""
+
+
+def test_unsolvable_model_is_bad_model_input(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    dom = write(tmp_path, "domain.pddl", CORRIDOR)
+    prob = write(tmp_path, "problem.pddl", corridor_problem(links="", goal="(at c)"))
+    code, out, err = oeg(capsys, "plan", "--domain", dom, "--problem", prob)
+    assert code == Exit.BAD_MODEL and "no plan to its goal (unsolvable)" in err and out == ""
+
+
+def test_sigterm_during_a_planner_call_ends_the_planner_and_removes_its_folder(tmp_path: Path) -> None:
+    import os
+    import signal
+    import time
+
+    config = Path(__file__).resolve().parent.parent / "config"
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    cmd = [sys.executable, "-m", "oeg_ros", "explain", "--robot-domain", config / "demo_robot_domain.pddl",
+           "--robot-problem", config / "demo_problem.pddl", "--human-domain", config / "demo_human_domain.pddl",
+           "--quiet"]
+    proc = subprocess.Popen([str(c) for c in cmd], env={**os.environ, "TMPDIR": str(scratch)}, cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not any(scratch.iterdir()) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert proc.poll() is None, "explain ended before a planner call was seen"
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert list(scratch.iterdir()) == []
+    mine = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if str(scratch).encode() in cmdline.read_bytes():
+                mine.append(cmdline.parent.name)
+        except OSError:
+            pass
+    assert mine == [], "a planner outlived the command"

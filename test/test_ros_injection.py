@@ -138,3 +138,17 @@ def test_human_model_update_naming_an_undeclared_predicate_is_refused_by_the_moc
     clean_finish(nodes, rec, plan_id)
     wait_counts(rec, {"explainer": {"invalid": 1}, "mock_human": {"invalid": 1}})
     assert "undeclared predicate 'foo'" in nodes.log("mock_human")
+
+
+def test_every_message_of_a_burst_of_plans_is_counted(world: Any) -> None:
+    nodes, rec, files = world
+    human = {**{k: files[k] for k in ("robot_domain", "robot_problem")}, "human_domain": files["human_domain"]}
+    nodes.start("explainer", **human)
+    nodes.start("mock_human", **human)
+    wait_readers(rec, {"/plan": 3})  # the two nodes and the recorder itself
+    # 30 plans at once whose steps are misnumbered (well-formed JSON, refused by both): a reader
+    # keeping only the latest /plan used to see, and count, a few of them.
+    steps = [{"index": 7, "action": "calibrate", "args": ["rover0", "cam0", "w0"]}]
+    for k in range(30):
+        rec.publish("/plan", json.dumps({"plan_id": f"burst-{k}", "steps": steps, "cost": 1, "prefix": []}))
+    wait_counts(rec, {"explainer": {"invalid": 30}, "mock_human": {"invalid": 30}})

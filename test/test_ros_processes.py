@@ -126,6 +126,22 @@ def test_demo_tells_the_story_end_to_end(tmp_path: Path) -> None:
     assert all(any(j == i + 1 or (j > i and all(k in said for k in range(i + 1, j))) for j in ran) for i in said)
 
 
+def test_demo_reports_a_node_that_cannot_start_with_its_exit_code(tmp_path: Path) -> None:
+    files = write_tiny(tmp_path)
+    when = tmp_path / "when.pddl"
+    when.write_text(Path(files["robot_domain"]).read_text().replace(
+        ":effect (calibrated ?c))", ":effect (when (at ?r ?w) (calibrated ?c)))"))
+    env = ros_env(tmp_path / "ros_log", domain_id())
+    oeg = Path(sys.executable).parent / "oeg"
+    cmd = [str(oeg) if oeg.is_file() else sys.executable, *([] if oeg.is_file() else ["-m", "oeg_ros"])]
+    res = subprocess.run([*cmd, "demo", "--robot-domain", str(when), "--robot-problem", files["robot_problem"],
+                          "--human-domain", files["human_domain"], "--domain-id", env["ROS_DOMAIN_ID"]],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 3, res.stdout + res.stderr
+    assert "exited with code 3" in res.stderr and "not supported" in res.stderr
+    assert "without a summary" not in res.stderr
+
+
 def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> None:
     nodes, rec, files = world
     start_all(nodes, files, fail_at_step=1)
@@ -214,6 +230,8 @@ def test_bad_parameters_make_each_node_exit_non_zero_with_one_clear_error(tmp_pa
     mismatched = tmp_path / "mismatched.pddl"
     mismatched.write_text(Path(files["human_domain"]).read_text().replace("?y", "?to"))  # move's parameter names
     tiny = {k: files[k] for k in ("robot_domain", "robot_problem")}
+    latin1 = tmp_path / "latin1.plan"
+    latin1.write_bytes("(calibrate rover0 cam0 w0) ; caméra\n".encode("latin-1"))
     cases = {
         "missing file": ("explainer", {**tiny, "human_domain": str(tmp_path / "nope.pddl")}, 3, "not found"),
         "unparsable PDDL": ("rover_executor", {**tiny, "robot_domain": str(garbage)}, 3, "cannot parse"),
@@ -223,6 +241,11 @@ def test_bad_parameters_make_each_node_exit_non_zero_with_one_clear_error(tmp_pa
         "missing plan file": ("rover_executor", {**tiny, "plan_file": str(tmp_path / "nope.plan")}, 4,
                               "cannot read plan file"),
         "wrong parameter type": ("rover_executor", {**tiny, "step_duration_s": "slow"}, 2, "step_duration_s"),
+        "unknown planner": ("mock_human", {**tiny, "human_domain": files["human_domain"], "planner": "bogus"}, 2,
+                            "unknown planner 'bogus'"),
+        "plan file not UTF-8": ("rover_executor", {**tiny, "plan_file": str(latin1)}, 4, f"{latin1}: plan file is "
+                                "not UTF-8"),
+        "negative mission count": ("rover_executor", {**tiny, "missions": 0}, 2, "missions >= 1"),
     }
     env = ros_env(tmp_path / "ros_log", domain_id())
     procs = {case: subprocess.Popen(node_command(node) + ros_args(params), env=env, stdout=subprocess.PIPE,

@@ -11,7 +11,7 @@ import math
 from collections.abc import Sequence
 from enum import Enum
 
-from oeg_ros.core.errors import PlanError
+from oeg_ros.core.errors import ModelError, PlanError
 from oeg_ros.core.model import GroundAction, Model, State, Step, forced_states, validate
 from oeg_ros.core.oracle import Oracle
 
@@ -158,7 +158,7 @@ def check_robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step]) -> int:
         raise PlanError("robot plan is invalid in M^R: it does not reach the goal")
     best = oracle.h(robot, robot.init, hints=[plan])
     if not best.solvable or best.cost is None:
-        raise PlanError("robot model M^R has no plan")
+        raise ModelError("the robot model M^R has no plan to its goal (unsolvable)")
     if best.cost < v.cost:
         raise PlanError(f"robot plan is not optimal in M^R: it costs {v.cost}, the optimal cost is {best.cost}")
     return v.cost

@@ -243,6 +243,8 @@ def read_plan(path: str) -> tuple[Step, ...]:
             text = fh.read()
     except OSError as err:
         raise PlanError(f"cannot read plan file: {err.strerror}", context=path) from None
+    except UnicodeDecodeError as err:
+        raise PlanError(f"plan file is not UTF-8 text (byte {err.start})", context=path) from None
     return parse_plan(text, path)
 
 

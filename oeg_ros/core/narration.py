@@ -43,9 +43,11 @@ class Phrases:
 
         p = Path(path)
         try:
-            data = yaml.safe_load(p.read_text()) or {}
+            data = yaml.safe_load(p.read_text(encoding="utf-8")) or {}
         except OSError as err:
             raise ModelError(f"cannot read phrase file: {err.strerror}", context=str(p)) from None
+        except UnicodeDecodeError as err:
+            raise ModelError(f"phrase file is not UTF-8 text (byte {err.start})", context=str(p)) from None
         except yaml.YAMLError as err:
             raise ModelError(f"phrase file is not valid YAML: {err}", context=str(p)) from None
         if not isinstance(data, dict):

@@ -247,6 +247,29 @@ def solve(
     return _convert(res, model, time.monotonic() - start, timeout, engine_name)
 
 
+def stop_planners() -> int:
+    """End the planner processes running in this process's calls; return how many were running.
+
+    UP starts each planner in its own session, so a signal to this process
+    does not reach it, and a call interrupted by an exception would leave it
+    running and its temporary folder behind. Ended first, the interrupted
+    call returns and UP removes the folder as usual.
+    """
+    import signal
+
+    ended = 0
+    for engine in list(_ENGINES.values()):
+        proc = getattr(engine, "_process", None)
+        if proc is None or proc.poll() is not None:
+            continue
+        try:
+            os.killpg(os.getpgid(proc.pid), signal.SIGTERM)
+            ended += 1
+        except (ProcessLookupError, PermissionError):
+            pass
+    return ended
+
+
 def _keep_files_in_tempdir(engine: Any) -> None:
     """Make the planner write its translator output next to its plan file.
 

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from oeg_ros import api
 from oeg_ros.core.errors import Exit, MessageError, OegError, exit_code
 from oeg_ros.protocol import messages
 
@@ -258,6 +259,8 @@ def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None 
             pass
         return int(getattr(node, "exit_code", 0))
     finally:
+        # A planner call still running on a worker would outlive us and leave its folder behind.
+        api.stop_planners()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:

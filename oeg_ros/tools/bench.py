@@ -20,6 +20,7 @@ from oeg_ros.core.errors import OegError, PlannerError
 from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.tools.args import positive_float, positive_int
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "rovers"
 
@@ -135,8 +136,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--strategies", default="oeg,oeg-minimal,mce")
     p.add_argument("--explicability", choices=MODES, default=MODES[0])
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
-    p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--timeout", type=positive_float, default=600.0, help="seconds per problem and strategy")
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.set_defaults(func=main)

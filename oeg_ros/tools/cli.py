@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
 
@@ -12,6 +14,7 @@ from oeg_ros.core.errors import Exit, OegError, exit_code
 from oeg_ros.core.explicability import MODES
 from oeg_ros.core.strategies import STRATEGIES
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.tools.args import positive_float, positive_int
 
 
 def add_model_args(p: argparse.ArgumentParser) -> None:
@@ -23,8 +26,8 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 def add_planner_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=PLANNERS, default="symk")
-    p.add_argument("--timeout", type=float, default=600.0, help="seconds per planner call")
-    p.add_argument("--jobs", type=int, default=1, help="planner calls in parallel")
+    p.add_argument("--timeout", type=positive_float, default=600.0, help="seconds per planner call")
+    p.add_argument("--jobs", type=positive_int, default=1, help="planner calls in parallel")
 
 
 def progress_printer(enabled: bool):  # type: ignore[no-untyped-def]
@@ -122,12 +125,27 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is so that every ``with`` block (UP's temporary folders) unwinds."""
+
+
+def _on_signal(signum: int, frame: object) -> None:
+    from oeg_ros import api
+
+    # The planner runs in its own session, so the signal did not reach it: end it first,
+    # then unwind, and UP's `with` removes the call's temporary folder.
+    api.stop_planners()
+    raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = build_parser()
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:  # argparse exits 2 on usage errors already
         return int(exc.code or 0)
+    main_thread = threading.current_thread() is threading.main_thread()
+    before = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGTERM, signal.SIGINT)} if main_thread else {}
     try:
         return int(args.func(args))
     except OegError as err:
@@ -135,12 +153,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         what = {Exit.BAD_MODEL: "bad model input: ", Exit.PLANNER: "planner failure: "}.get(code, "")
         print(f"oeg: error: {what}{err}", file=sys.stderr)
         return code
+    except Terminated:
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
         # The reader went away (`oeg plan | head`): not an error of ours.
         sys.stderr.close()
         return Exit.OK
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ from oeg_ros.core.explicability import MODES
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.resources import demo_dir
+from oeg_ros.tools.args import positive_float
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
 NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
@@ -42,13 +43,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--explicability", choices=MODES, default=MODES[0])
     p.add_argument("--phrases", default=None, help="YAML narration phrases (default: the demo's, on the demo models)")
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
-    p.add_argument("--planner-timeout", type=float, default=120.0, help="seconds per planner call")
+    p.add_argument("--planner-timeout", type=positive_float, default=120.0, help="seconds per planner call")
     p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
     p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
-    p.add_argument("--clearance-timeout", type=float, default=900.0,
+    p.add_argument("--clearance-timeout", type=positive_float, default=900.0,
                    help="longest wait of the executor for the explainer, per step")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
-    p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
+    p.add_argument("--run-timeout", type=positive_float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
     p.set_defaults(func=run)
 
@@ -157,6 +158,15 @@ class Demo:
                     return name
             if time.monotonic() > deadline:
                 return "timeout"
+        if self.summary is None:
+            # The transcript ended without a summary: the mock human is exiting. Name whichever
+            # node ended, so its own exit code and error line are reported, not a vague failure.
+            end = time.monotonic() + 10.0
+            while time.monotonic() < end:
+                for name, proc in self.procs.items():
+                    if proc.poll() is not None:
+                        return name
+                time.sleep(0.1)
         return None
 
     def stop(self) -> None:

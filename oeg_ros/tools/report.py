@@ -20,6 +20,7 @@ from pathlib import Path
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.explicability import Mode
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.tools.args import positive_float, positive_int
 from oeg_ros.tools.bench import Row, expand_problems, problem_file, robot_call, run_strategy, shared_rovers
 from oeg_ros.tools.report_tables import (  # noqa: F401 - re-exported for callers of oeg_ros.tools.report
     AUTHORS_PAIR,
@@ -55,10 +56,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     p.add_argument("--strategies", default=",".join(STRATEGIES))
     p.add_argument("--modes", default=",".join(MODES), help="explicability modes: tie-robust,plan")
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
-    p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy (and mode)")
-    p.add_argument("--robot-timeout", type=float, default=1800.0,
+    p.add_argument("--timeout", type=positive_float, default=600.0, help="seconds per problem and strategy (and mode)")
+    p.add_argument("--robot-timeout", type=positive_float, default=1800.0,
                    help="seconds for the robot's own planning call (kept apart: without a robot plan nothing runs)")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="planner calls in parallel")
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1, help="planner calls in parallel")
     p.add_argument("--out", default="docs/results", help="output folder")
     p.add_argument("--demo", action=argparse.BooleanOptionalAction, default=None,
                    help="add the shipped demo scenario as its own table (default: when its files exist)")
