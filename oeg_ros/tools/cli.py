@@ -118,9 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_args(pl)
     pl.set_defaults(func=cmd_plan)
 
-    from oeg_ros.tools import bench, demo, report
+    from oeg_ros.tools import bench, demo, report, soak
 
-    for tool in (bench, report, demo):
+    for tool in (bench, report, demo, soak):
         tool.add_parser(sub)
     return ap
 
