@@ -59,7 +59,8 @@ def run(oracle: Any) -> Iterator[Any]:
                                                               clearance_timeout_s=RUN_TIMEOUT_S, **robot)))
         for n in nodes:
             rec.executor.add_node(n)
-        nodes[-1].start()
+        for n in nodes:  # as main_for does: the executor, brought up last, starts the mission
+            n.bring_up()
         rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the mock human's summary")
         assert rec.invalid == []
         return rec

@@ -211,3 +211,15 @@ def test_forged_explanations_cannot_grow_the_pending_record_past_its_budget() ->
     size = len(encode("plan_step", pending).encode("utf-8"))
     assert size <= RECORD_BYTES + 200 < MAX_BYTES
     assert r.evicted > 0 and len(r.record()) + r.evicted == 3000
+
+
+def test_observer_lagging_behind_keeps_the_next_plan_and_its_explanation_for_later(pair: Any) -> None:
+    obs = watcher(pair)
+    obs.offer("run-1", (), PLAN)
+    obs.offer("run-2", (), PLAN)  # received before run-1 began: the person lags behind the executor
+    obs.receive("run-2", 3, (BASE,))
+    assert obs.switch("run-1") == [] and BASE not in obs.changes
+    for k in range(len(PLAN) + 1):
+        obs.judge("run-1", k)
+    obs.switch("run-2")
+    assert obs.plan_id == "run-2" and obs.due("run-2", 3) == [None] and BASE in obs.changes

@@ -23,7 +23,7 @@ from oeg_ros.core.features import Change, apply_changes
 from oeg_ros.core.model import Model, Step
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol.messages import DuplicateMessage, MessageError, OutOfTurnMessage, StaleMessage, step_json
-from oeg_ros.protocol.tracking import PlanTracker
+from oeg_ros.protocol.tracking import PlanTracker, is_older
 
 OFFER_LIMIT = 8
 """Plans received but not yet started that are kept (a replan comes one at a time)."""
@@ -111,15 +111,19 @@ class Observer:
             raise StaleMessage(f"message for the old plan {plan_id}")
         if plan_id not in self.offered:
             raise StaleMessage(f"message for plan {plan_id}, which was never received")
+        self.prefix, self.steps = self.offered[plan_id]
         self.tracker.adopt(plan_id)
-        for old in [k for k in self.offered if k != plan_id]:
+        # Plans of the run older than this one are over. Newer ones stay offered: a person
+        # who lags behind the executor may have received the next plan before this one began.
+        for old in [k for k in self.offered if is_older(k, plan_id)]:
             self.tracker.retire(old)
             del self.offered[old]
-        self.prefix, self.steps = self.offered.pop(plan_id)
+        self.offered.pop(plan_id)
         self.heard, self.judged, self.summarized = set(), set(), False
         self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode)
         self.tally.plans += 1
-        return self._take(lambda key: key[0] != plan_id)
+        # Held for a plan before this one, or never received (a late joiner's history): heard already.
+        return self._take(lambda key: key[0] != plan_id and key[0] not in self.offered)
 
     def check_plan(self, plan_id: str) -> None:
         if plan_id != self.plan_id:

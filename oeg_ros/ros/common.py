@@ -1,4 +1,4 @@
-"""What every oeg_ros node shares: QoS, JSON topics, parameters, diagnostics, a worker, main().
+"""What every oeg_ros node shares: QoS, JSON topics, lifecycle, parameters, diagnostics, a worker, main().
 
 Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`),
 hand the work to a :class:`Worker` thread and return, so no callback ever
@@ -19,6 +19,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -29,7 +30,10 @@ from oeg_ros.protocol import messages
 
 # Late joiners (and a restarted explainer) must see the current plan and the
 # explanations given so far: both are latched. Step and status traffic is
-# reliable but volatile: it is only meaningful to whoever is there.
+# reliable but volatile: it is only meaningful to whoever is there. It keeps
+# every sample until each reader took it (KEEP_ALL): with 0 s steps the executor
+# outpaces a loaded mock human, and a KEEP_LAST queue then dropped the oldest
+# steps unseen (found by `oeg soak`); now a slow reader slows the writer instead.
 LATCHED_PLAN = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -39,7 +43,7 @@ LATCHED_LOG = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 EVENTS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
+    history=HistoryPolicy.KEEP_ALL, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
 )
 QOS: dict[str, QoSProfile] = {
@@ -118,12 +122,53 @@ class Diagnostics:
             pass
 
 
-class JsonNode(Node):
-    """A node whose topics carry schema-checked JSON in std_msgs/String."""
+class JsonNode(LifecycleNode):
+    """A managed (lifecycle) node whose topics carry schema-checked JSON in std_msgs/String.
+
+    As PlanSys2's nodes, the constructor only creates the node; a subclass
+    reads its parameters and models in :meth:`configure` (on_configure),
+    starts its work in :meth:`activate` and stops it in :meth:`deactivate`.
+    :func:`main_for` drives the transitions itself unless ``autostart`` is
+    false, in which case a lifecycle manager calls ``~/change_state``. A
+    failed configure keeps its error, so the process exits with its code.
+    """
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.diag = Diagnostics(self)
+        self.start_error: Exception | None = None
+
+    def configure(self) -> None:
+        """Read parameters and models, create publishers and subscriptions (raise OegError if bad)."""
+
+    def activate(self) -> None:
+        """Start serving (e.g. the executor's mission)."""
+
+    def deactivate(self) -> None:
+        """Stop what :meth:`activate` started."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.configure()
+        except (OegError, rclpy.exceptions.ParameterException, TypeError, ValueError) as err:
+            self.start_error = err
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.activate()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.deactivate()
+        return super().on_deactivate(state)
+
+    def bring_up(self) -> None:
+        """Configure and activate, as a lifecycle manager would; raise the error a configure failed with."""
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise self.start_error or OegError("configuring failed")
+        if self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            raise OegError("activating failed")
 
     def json_publisher(self, topic: str) -> Callable[[dict[str, Any]], None]:
         """Return publish(payload): validate against the topic's schema, then send."""
@@ -242,6 +287,10 @@ def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None 
     try:
         try:
             node = factory()
+            autostart = node.param("autostart", True, "configure and activate at start (false: wait for a "
+                                   "lifecycle manager to call ~/change_state)")
+            if autostart:
+                node.bring_up()
         except OegError as err:
             rclpy.logging.get_logger(name).error(f"cannot start: {err}")
             return exit_code(err)
@@ -250,9 +299,6 @@ def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None 
             return Exit.USAGE
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        start = getattr(node, "start", None)
-        if start is not None:
-            start()
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):

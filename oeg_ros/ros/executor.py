@@ -31,6 +31,21 @@ class RoverExecutor(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("rover_executor", **kwargs)
+        self._given_oracle = oracle
+        self.run_id = messages.new_run_id()
+        self.receipts = Receipts()  # what was explained in this run (bounded), sent with every PENDING
+        self.done = threading.Event()
+        self.exit_code = 0
+        self._cond = threading.Condition()
+        self._waiting: tuple[str, int] | None = None
+        self._clearance: dict[str, Any] | None = None
+        self._cleared: set[tuple[str, int]] = set()
+        self._plan_id = ""
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def configure(self) -> None:
+        """Read the parameters, load M^R and compute (or check) the robot plan; open the topics."""
         d = demo_dir()
         dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
         prob = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
@@ -51,7 +66,7 @@ class RoverExecutor(JsonNode):
         if self.fail_every < 0 or self.missions < 1:
             raise UsageError("fail_every must be >= 0 and missions >= 1")
         self.robot = api.load_pair(dom, prob)[0]
-        self.oracle = oracle or api.make_oracle(planner, timeout)
+        self.oracle = self._given_oracle or api.make_oracle(planner, timeout)
         given = read_plan(plan_file) if plan_file else None
         self.steps, self.cost = api.robot_plan(self.oracle, self.robot, given)
         self.get_logger().info(f"robot plan: {len(self.steps)} steps, cost {self.cost}")
@@ -62,26 +77,24 @@ class RoverExecutor(JsonNode):
         # What was said is recorded as soon as it is heard: an explainer that dies between
         # explaining a step and clearing it must not repeat the explanation once restarted.
         self.json_subscription("/explanation", self.on_explanation)
-        self.run_id = messages.new_run_id()
-        self.receipts = Receipts()  # what was explained in this run (bounded), sent with every PENDING
-        self.done = threading.Event()
-        self.exit_code = 0
-        self._cond = threading.Condition()
-        self._waiting: tuple[str, int] | None = None
-        self._clearance: dict[str, Any] | None = None
-        self._cleared: set[tuple[str, int]] = set()
-        self._plan_id = ""
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._mission_guarded, name="mission", daemon=True)
 
-    def start(self) -> None:
-        self._thread.start()
+    def activate(self) -> None:
+        """Start the mission (on its own thread: it waits for clearances the executor delivers)."""
+        if self._thread is None or not self._thread.is_alive():
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._mission_guarded, name="mission", daemon=True)
+            self._thread.start()
 
-    def close(self) -> None:
+    def deactivate(self) -> None:
+        """Stop the mission where it is (a later activation starts it again, under the same run)."""
         self._stop.set()
         with self._cond:
             self._cond.notify_all()
-        self._thread.join(timeout=5.0)
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    def close(self) -> None:
+        self.deactivate()
 
     # -- clearances --------------------------------------------------------------
     def on_status(self, payload: dict[str, Any]) -> None:

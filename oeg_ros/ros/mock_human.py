@@ -31,6 +31,13 @@ class MockHuman(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("mock_human", **kwargs)
+        self._given_oracle = oracle
+        self.summaries: list[dict[str, Any]] = []
+        self._plans: dict[str, dict[str, Any]] = {}
+        self.worker: Worker | None = None
+
+    def configure(self) -> None:
+        """Read the parameters and the human model; open /human/feedback."""
         d = demo_dir()
         hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of this human's model")
         hp = self.param("human_problem", "", "PDDL problem of this human's model (empty: the robot's)")
@@ -49,26 +56,30 @@ class MockHuman(JsonNode):
         if mode not in MODES:
             raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
         human = api.load_pair(rd, rp, hd, hp or None)[1]
-        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode, follow)
-        self.summaries: list[dict[str, Any]] = []
-        self._plans: dict[str, dict[str, Any]] = {}
+        self.observer = Observer(human, self._given_oracle or api.make_oracle(planner, timeout), mode, follow)
         self.pub_feedback = self.json_publisher("/human/feedback")
-        self.worker = Worker(self, "mock-human-worker")
+
+    def activate(self) -> None:
+        """Start watching: subscribe (the latched plan and explanations arrive now) and start the worker."""
+        if self.worker is not None:
+            return
+        worker = self.worker = Worker(self, "mock-human-worker")
         # /explanation first: when both are ready, an explanation is taken before the step it precedes.
-        self.json_subscription("/explanation", lambda p: self.worker.put("/explanation", self._explanation, p))
-        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+        self.json_subscription("/explanation", lambda p: worker.put("/explanation", self._explanation, p))
+        self.json_subscription("/plan", lambda p: worker.put("/plan", self._plan, p))
         self.json_subscription("/plan_step", self.on_step)
-        self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+        self.json_subscription("/human_model/update", lambda p: worker.put("/human_model/update", self._update, p))
 
     def close(self) -> None:
-        self.worker.stop()
+        if self.worker is not None:
+            self.worker.stop()
 
     def say(self, line: str) -> None:
         if self.transcript:
             print(line, flush=True)
 
     def on_step(self, payload: dict[str, Any]) -> None:
-        if payload["status"] != "PENDING":
+        if payload["status"] != "PENDING" and self.worker is not None:
             self.worker.put("/plan_step", self._step, payload)
 
     # -- worker jobs -----------------------------------------------------------------
@@ -141,17 +152,19 @@ class MockHuman(JsonNode):
 
     def _await(self, done: Callable[[], bool], topic: str, wait: float) -> None:
         """Run jobs of ``topic`` out of turn until ``done()`` (bounded); the others keep their order."""
+        worker = self.worker
+        assert worker is not None  # jobs run on it, so it exists
         deadline = time.monotonic() + wait
         held = []
         while not done() and time.monotonic() < deadline:
-            job = self.worker.get(timeout=max(0.0, deadline - time.monotonic()))
+            job = worker.get(timeout=max(0.0, deadline - time.monotonic()))
             if job is None:
                 break
             if job[0] == topic:
                 self.guard(job[0], job[1], *job[2])
             else:
                 held.append(job)
-        self.worker.hold(held)
+        worker.hold(held)
         if not done():
             self.get_logger().warning(f"waited {wait:g} s for a message on {topic} in vain")
 

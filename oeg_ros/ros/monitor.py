@@ -42,6 +42,7 @@ class Monitor:
         self.plans: list[str] = []
         self.summaries: list[dict[str, Any]] = []
         self.invalid = 0
+        self.last_event = time.monotonic()  # when the last oeg_ros message came
         self.diag: dict[str, dict[str, str]] = {}
         for topic in ("/plan", "/plan_step", "/explanation", "/human/feedback"):
             self.node.create_subscription(String, topic, self._on(topic), READ_QOS[topic])
@@ -51,6 +52,7 @@ class Monitor:
         schema = messages.TOPICS[topic]
 
         def take(msg: Any) -> None:
+            self.last_event = time.monotonic()
             try:
                 p = messages.decode(schema, msg.data)
             except messages.MessageError:

@@ -48,6 +48,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--planner-timeout", type=positive_float, default=120.0, help="seconds per planner call")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
     p.add_argument("--run-timeout", type=positive_float, default=7200.0, help="give up after this many seconds")
+    p.add_argument("--idle-timeout", type=positive_float, default=120.0,
+                   help="give up when no message came for this many seconds after the first mission")
     p.set_defaults(func=run)
 
 
@@ -128,7 +130,10 @@ def run(args: argparse.Namespace) -> int:
                       f"{sum(monitor.executing.values())} steps; {mem}", flush=True)
 
         def finished() -> bool:
-            return len(monitor.summaries) >= args.missions or any(p.poll() is not None for p in procs.values())
+            # Also stop when the topics fell silent mid-run (a step lost, the mission stalled).
+            stalled = monitor.summaries and time.monotonic() - monitor.last_event > args.idle_timeout
+            return (len(monitor.summaries) >= args.missions or bool(stalled)
+                    or any(p.poll() is not None for p in procs.values()))
 
         ok = monitor.spin_until(finished, args.run_timeout, tick)
         monitor.spin_until(lambda: False, 2.0, tick)  # the last diagnostics and verdicts
