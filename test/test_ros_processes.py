@@ -275,3 +275,30 @@ def test_human_model_update_spares_an_explanation_the_human_no_longer_needs(worl
     assert [i for _, i in explained(rec)] == [0]  # driving back needs no explanation now
     summary = rec.summaries()[-1]
     assert (summary["surprises"], summary["explanations"]) == (0, 1)
+
+
+def test_executor_with_autostart_off_waits_for_a_lifecycle_manager(world: Any) -> None:
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    nodes, rec, files = world
+    nodes.start("rover_executor", robot_domain=files["robot_domain"], robot_problem=files["robot_problem"],
+                plan_file=files["plan_file"], step_duration_s=0.0, wait_for_explainer=False, autostart=False)
+    get_state = rec.node.create_client(GetState, "/rover_executor/get_state")
+    change = rec.node.create_client(ChangeState, "/rover_executor/change_state")
+    rec.spin_until(lambda: change.service_is_ready() and get_state.service_is_ready(), 60, "lifecycle services")
+
+    def call(client: Any, request: Any) -> Any:
+        future = client.call_async(request)
+        rec.spin_until(future.done, 60, f"the answer of {client.srv_name}")
+        return future.result()
+
+    assert call(get_state, GetState.Request()).current_state.label == "unconfigured"
+    assert rec.of("/plan") == []  # nothing planned or published before it is configured and activated
+    for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+        assert call(change, ChangeState.Request(transition=Transition(id=transition))).success
+    assert call(get_state, GetState.Request()).current_state.label == "active"
+    rec.spin_until(lambda: bool(rec.of("/plan_step", status="SUCCEEDED", step={"index": 5, "action": None,
+                                                                              "args": []})),
+                   RUN_TIMEOUT_S, "the mission, run once activated")
+    assert len(rec.of("/plan")) == 1

@@ -26,7 +26,7 @@ from oeg_ros.protocol.messages import (
     changes_json,
     encode,
 )
-from oeg_ros.protocol.observer import HELD_LIMIT, OFFER_LIMIT, Observer
+from oeg_ros.protocol.observer import HELD_LIMIT, OFFER_LIMIT, OFFER_STEPS, Observer
 from oeg_ros.protocol.receipts import RECORD_BYTES, Receipts
 from oeg_ros.protocol.tracking import PlanTracker
 
@@ -163,6 +163,12 @@ def test_observer_follows_one_run_and_bounds_what_it_keeps(pair: Any) -> None:
     for k in range(2, OFFER_LIMIT + 12):  # 10 more than the bound
         obs.offer(f"run-{k}", (), PLAN)
     assert len(obs.offered) == OFFER_LIMIT and obs.evicted == 10
+    assert "run-11" not in obs.offered and obs.is_stale("run-11") and "run-12" in obs.offered
+    long_plan = PLAN * (OFFER_STEPS // len(PLAN) // 2)
+    obs.offer("run-5000", (), long_plan)
+    obs.offer("run-5001", (), long_plan)  # the step budget: everything older goes
+    assert list(obs.offered) == ["run-5000", "run-5001"]
+    assert obs.evicted == 10 + OFFER_LIMIT + obs.tracker.evicted  # retired ids forgotten are counted too
     with pytest.raises(MessageError, match="beyond the end"):
         obs.receive("run-1", len(PLAN) + 1, (BASE,))
     late = watcher(pair, follow="*")  # history of plans it never received: held, within the bound

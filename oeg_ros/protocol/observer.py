@@ -25,8 +25,13 @@ from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol.messages import DuplicateMessage, MessageError, OutOfTurnMessage, StaleMessage, step_json
 from oeg_ros.protocol.tracking import PlanTracker, is_older
 
-OFFER_LIMIT = 8
-"""Plans received but not yet started that are kept (a replan comes one at a time)."""
+OFFER_LIMIT = 1000
+OFFER_STEPS = 50_000
+"""Plans received but not yet started that are kept, and their steps in all.
+
+A person who lags behind the executor (0 s steps, a slow judgement) has every
+plan the executor published since; `oeg soak` lags by dozens. The step budget
+bounds the memory whatever the plans' sizes (each plan has at most 10000)."""
 HELD_LIMIT = 1024
 """Explanations held for a step still to come (or a plan not yet received)."""
 
@@ -84,7 +89,7 @@ class Observer:
             raise DuplicateMessage(f"plan {plan_id} was received already")
         self.tracker.check_new(plan_id)
         self.offered[plan_id] = (tuple(prefix), tuple(steps))
-        while len(self.offered) > OFFER_LIMIT:
+        while len(self.offered) > OFFER_LIMIT or sum(len(st) for _, st in self.offered.values()) > OFFER_STEPS:
             old, _ = self.offered.popitem(last=False)
             self.tracker.retire(old)
             self._evicted += 1

@@ -102,9 +102,52 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     }
 
 
+def validation_figures() -> None:
+    """Print what reading a bad and a large good message costs (decode = parse + schema check)."""
+    import json
+    import tracemalloc
+
+    from oeg_ros.protocol import messages
+
+    step = {"index": 0, "action": "navigate", "args": ["rover0", "waypoint1", "waypoint2"]}
+    cases = {
+        "bad plan, 80000 empty steps": {"plan_id": "a-1", "steps": [{}] * 80000, "cost": 0, "prefix": []},
+        "bad PENDING, record of 60000 {}": {"plan_id": "a-1", "step": step, "status": "PENDING",
+                                            "record": [{}] * 60000},
+        "good plan, 3000 steps": {"plan_id": "a-1", "steps": [dict(step, index=i) for i in range(3000)],
+                                  "cost": 3000, "prefix": []},
+    }
+    schema = {"bad plan, 80000 empty steps": "plan", "bad PENDING, record of 60000 {}": "plan_step",
+              "good plan, 3000 steps": "plan"}
+    for name, payload in cases.items():
+        text = json.dumps(payload, separators=(",", ":"))
+        def decode(kind: str = schema[name], text: str = text) -> str:
+            try:
+                messages.decode(kind, text)
+                return "valid"
+            except messages.MessageError as err:
+                return str(err).split(": ", 1)[-1][:60]
+
+        decode()  # the schema's checking code is compiled once per process
+        t0 = time.perf_counter()
+        json.loads(text)
+        parse = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        verdict = decode()
+        took = time.perf_counter() - t0
+        tracemalloc.start()  # apart from the timing: tracing slows allocation down
+        decode()
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        print(f"  decode {name} ({len(text) / 1024:.0f} KiB): {took * 1000:.1f} ms (parsing alone "
+              f"{parse * 1000:.1f} ms), peak {peak / 2**20:.1f} MiB; {verdict}")
+
+
 def run(args: argparse.Namespace) -> int:
     from oeg_ros.ros.monitor import Monitor
 
+    print("message validation (first error; see oeg_ros/protocol/messages.py):")
+    validation_figures()
     tmp = tempfile.TemporaryDirectory(prefix="oeg-soak-")
     env = demo_env(args.domain_id, tmp.name)
     print(f"oeg soak: {args.missions} missions of {Path(args.robot_problem).name}, a failure every "
@@ -175,7 +218,9 @@ def report(args: argparse.Namespace, m: Monitor, samples: Samples, wall: float, 
               f"{samples.now.get(n, 0):6.0f} {samples.growth(n):+21.1f}")
     bad = []
     if not ok or len(m.summaries) < args.missions:
-        bad.append(f"the run did not finish ({', '.join(dead) or 'timeout'})")
+        why = ", ".join(f"{n} exited" for n in dead) or (
+            f"no message for {args.idle_timeout:g} s" if m.summaries else f"timeout after {args.run_timeout:g} s")
+        bad.append(f"the run did not finish ({why})")
         for n in dead or NODES:
             tail = (logs / f"{n}.log").read_text(errors="replace").splitlines()[-5:]
             print(f"--- {n} (last lines of its log)\n" + "\n".join(tail), file=sys.stderr)
