@@ -112,10 +112,16 @@ def watcher(pair: Any, follow: str = "") -> Observer:
     return Observer(pair[1], Oracle(ucs_backend, timeout=5.0), follow=follow)
 
 
-def test_duplicate_executing_is_judged_once(pair: Any) -> None:
+def watching(pair: Any) -> Observer:
+    """An observer that received plan run-1 and saw it begin."""
     obs = watcher(pair)
     obs.offer("run-1", (), PLAN)
     obs.switch("run-1")
+    return obs
+
+
+def test_duplicate_executing_is_judged_once(pair: Any) -> None:
+    obs = watching(pair)
     obs.judge("run-1", 0)
     with pytest.raises(DuplicateMessage):
         obs.judge("run-1", 0)
@@ -123,9 +129,7 @@ def test_duplicate_executing_is_judged_once(pair: Any) -> None:
 
 
 def test_observer_judges_steps_in_order_and_summarises_once_after_the_end(pair: Any) -> None:
-    obs = watcher(pair)
-    obs.offer("run-1", (), PLAN)
-    obs.switch("run-1")
+    obs = watching(pair)
     obs.judge("run-1", 0)
     with pytest.raises(OutOfTurnMessage):
         obs.judge("run-1", 3)
