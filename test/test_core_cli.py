@@ -352,7 +352,7 @@ def test_sigterm_during_a_planner_call_ends_the_planner_and_removes_its_folder(t
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert proc.returncode == Exit.TERMINATED == 128 + signal.SIGTERM, err
     assert list(scratch.iterdir()) == []
     mine = []
     for cmdline in Path("/proc").glob("[0-9]*/cmdline"):

@@ -36,8 +36,6 @@ TOPICS: dict[str, str] = {
 }
 """Topic name -> schema name (msg_schemas/<schema>.json)."""
 
-STEP_STATUSES = ("PENDING", "EXECUTING", "SUCCEEDED", "FAILED", "CANCELLED")
-
 
 # Every dropped message is counted on /diagnostics under its class's ``counter``
 # (a plain MessageError is "invalid"), so each kind of trouble has its own count.

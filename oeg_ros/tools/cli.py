@@ -154,9 +154,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"oeg: error: {what}{err}", file=sys.stderr)
         return code
     except Terminated:
-        return 128 + signal.SIGTERM
+        return Exit.TERMINATED
     except KeyboardInterrupt:
-        return 130
+        return Exit.INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`oeg plan | head`): not an error of ours.
         sys.stderr.close()
