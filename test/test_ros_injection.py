@@ -123,7 +123,9 @@ def test_flood_of_explanations_does_not_grow_the_executor_record(world: Any) -> 
     assert "complete" in nodes.log("rover_executor")
     pending = rec.of("/plan_step", status="PENDING")
     assert max(len(json.dumps(p)) for p in pending) < 64 * 1024
-    wait_counts(rec, {"rover_executor": {"out_of_turn": 1, "invalid": 1}, "explainer": {"invalid": 3},
+    # The writer keeps the last 1000 of the flood for a slow reader, so how many of the few
+    # forged for steps 0-5 arrive varies; those past the end are refused as invalid.
+    wait_counts(rec, {"rover_executor": {"invalid": 900}, "explainer": {"invalid": 3},
                       "mock_human": {"invalid": 3}})
 
 

@@ -233,3 +233,16 @@ def test_observer_lagging_behind_keeps_the_next_plan_and_its_explanation_for_lat
         obs.judge("run-1", k)
     obs.switch("run-2")
     assert obs.plan_id == "run-2" and obs.due("run-2", 3) == [None] and BASE in obs.changes
+
+
+def test_a_forged_explanation_for_a_step_does_not_shut_the_real_one_out(pair: Any) -> None:
+    obs = watching(pair)
+    noop = Change.from_json({"kind": "init", "action": None, "atom": "(link w0 w1)", "change": "add"})
+    obs.receive("run-1", 3, (noop,))  # another node's, first
+    obs.receive("run-1", 3, (BASE,))  # the explainer's
+    with pytest.raises(DuplicateMessage):
+        obs.receive("run-1", 3, (BASE,))  # the same one again
+    for k in range(4):
+        obs.due("run-1", k)
+        obs.judge("run-1", k)
+    assert BASE in obs.changes and obs.tally.surprises == 1  # only calibrating (step 0) surprised

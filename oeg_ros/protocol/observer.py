@@ -32,6 +32,7 @@ OFFER_STEPS = 50_000
 A person who lags behind the executor (0 s steps, a slow judgement) has every
 plan the executor published since; `oeg soak` lags by dozens. The step budget
 bounds the memory whatever the plans' sizes (each plan has at most 10000)."""
+Heard = tuple[str, int, tuple[str, ...]]  # plan_id, step, the keys of the changes explained
 HELD_LIMIT = 1024
 """Explanations held for a step still to come (or a plan not yet received)."""
 
@@ -62,8 +63,10 @@ class Observer:
         self.prefix: tuple[Step, ...] = ()
         self.steps: tuple[Step, ...] = ()
         self.offered: OrderedDict[str, tuple[tuple[Step, ...], tuple[Step, ...]]] = OrderedDict()
-        self.held: OrderedDict[tuple[str, int], tuple[tuple[Change, ...], Any]] = OrderedDict()
-        self.heard: set[tuple[str, int]] = set()  # of the current plan
+        # Keyed by (plan_id, step, the changes' keys): a second, different explanation for a step
+        # (another node's, forged or not) is heard too, and cannot shut the real one out.
+        self.held: OrderedDict[Heard, tuple[tuple[Change, ...], Any]] = OrderedDict()
+        self.heard: set[Heard] = set()  # of the current plan
         self.judged: set[int] = set()  # steps of the current plan judged already
         self.summarized = False  # the current plan's summary was given
         self.tally = Tally()
@@ -137,12 +140,12 @@ class Observer:
 
     def receive(self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None) -> None:
         """Hold one explanation until its step comes (see :meth:`due`)."""
-        key = (plan_id, index)
+        key = (plan_id, index, tuple(sorted(c.key for c in changes)))
         self.tracker.check_followed(plan_id)
         if self.is_stale(plan_id):
             raise StaleMessage(f"explanation for the old plan {plan_id}")
         if key in self.heard or key in self.held:
-            raise DuplicateMessage(f"explanation for step {index} of plan {plan_id} received already")
+            raise DuplicateMessage(f"this explanation for step {index} of plan {plan_id} was received already")
         known = self.steps if plan_id == self.plan_id else self.offered.get(plan_id, (None, None))[1]
         if known is not None and index > len(known):
             raise MessageError(f"explanation for step {index}, beyond the end of plan {plan_id}")
@@ -164,7 +167,7 @@ class Observer:
         self.check_plan(plan_id)
         return self._take(lambda key: key[0] == plan_id and key[1] <= index)
 
-    def _take(self, which: Callable[[tuple[str, int]], bool]) -> list[Any]:
+    def _take(self, which: Callable[[Heard], bool]) -> list[Any]:
         notes = []
         for key in sorted(k for k in self.held if which(k)):
             changes, note = self.held.pop(key)
@@ -193,8 +196,11 @@ class Observer:
         self.changes.update(fresh)
         return fresh
 
-    def has_received(self, plan_id: str, index: int) -> bool:
-        return (plan_id, index) in self.held or (plan_id, index) in self.heard
+    def has_received(self, plan_id: str, index: int, changes: Sequence[Change] = ()) -> bool:
+        """Tell whether an explanation for the step came (with exactly ``changes``, if given)."""
+        if changes:
+            return (plan_id, index, tuple(sorted(c.key for c in changes))) in (self.held.keys() | self.heard)
+        return any(k[:2] == (plan_id, index) for k in (*self.held, *self.heard))
 
     def step(self, index: int) -> Step | None:
         return self.steps[index] if index < len(self.steps) else None

@@ -66,11 +66,16 @@ COUNTERS = ("invalid", "oversized", "stale", "duplicate", "foreign", "out_of_tur
 
 
 class Diagnostics:
-    """Counters published as one DiagnosticStatus on /diagnostics, on change and once a second."""
+    """Counters published as one DiagnosticStatus on /diagnostics, on change and once a second.
+
+    Callbacks, workers and the executor's mission thread all count: every read
+    and write of the counters goes through the lock (:meth:`count`,
+    :meth:`set_count`, :meth:`get`).
+    """
 
     def __init__(self, node: Node) -> None:
         self.node = node
-        self.counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
+        self._counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.notes: dict[str, str] = {}
         self.level = DiagnosticStatus.OK
         self.message = "ok"
@@ -80,17 +85,17 @@ class Diagnostics:
 
     def count(self, key: str, n: int = 1) -> None:
         with self._lock:
-            self.counts[key] = self.counts.get(key, 0) + n
+            self._counts[key] = self._counts.get(key, 0) + n
         self.publish()
 
     def set_count(self, key: str, value: int) -> None:
         """Set a counter the caller keeps itself (e.g. the session's planner timeouts)."""
         with self._lock:
-            self.counts[key] = int(value)
+            self._counts[key] = int(value)
 
     def get(self, key: str) -> int:
         with self._lock:
-            return self.counts.get(key, 0)
+            return self._counts.get(key, 0)
 
     def set(self, key: str, value: Any) -> None:
         with self._lock:
@@ -105,7 +110,7 @@ class Diagnostics:
 
     def publish(self) -> None:
         with self._lock:
-            values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
+            values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
             values += [KeyValue(key=k, value=v) for k, v in sorted(self.notes.items())]
             status = DiagnosticStatus(
                 level=self.level,

@@ -212,7 +212,8 @@ class RoverExecutor(JsonNode):
                 if self._stop.is_set():
                     return
                 self._publish_step(plan_id, index, step, "EXECUTING",
-                                   cleared=got is not None, explained=bool(got and got["changes"]))
+                                   cleared=got is not None, explained=bool(got and got["changes"]),
+                                   **({"changes": got["changes"]} if got and got["changes"] else {}))
                 if step is not None and self._stop.wait(self.step_duration):
                     return
                 every = self.fail_every > 0 and step is not None and (done_steps + 1) % self.fail_every == 0

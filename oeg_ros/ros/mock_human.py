@@ -128,8 +128,11 @@ class MockHuman(JsonNode):
         step = obs.step(index)
         if status == "EXECUTING":
             obs.check_turn(plan_id, index)  # each step once, in order
-            if payload.get("explained") and not obs.has_received(plan_id, index):
-                self._await(lambda: obs.has_received(plan_id, index), "/explanation", self.explanation_wait)
+            # Wait for the explanation the step was cleared with (its changes, when the executor
+            # says them): another node's explanation for the step must not stand in for it.
+            said = messages.changes_from_json(payload.get("changes", []))
+            if payload.get("explained") and not obs.has_received(plan_id, index, said):
+                self._await(lambda: obs.has_received(plan_id, index, said), "/explanation", self.explanation_wait)
             self._tell(obs.due(plan_id, index))
             try:
                 verdict: bool | None = obs.judge(plan_id, index)
