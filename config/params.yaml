@@ -14,8 +14,11 @@ rover_executor:
     clearance_timeout_s: 120.0  # then execute anyway, log it and count it on /diagnostics
     announce_period_s: 1.0      # re-announce a PENDING step this often while waiting
     fail_at_step: -1            # inject one failure at this step of the first plan (-1: off)
+    fail_every: 0               # a step fails every this many steps (0: off; oeg soak)
+    missions: 1                 # run the mission this many times, each from the initial state
     min_subscribers: 0          # start once /plan_step has this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
+    autostart: true             # configure and activate at once (false: wait for a lifecycle manager)
 
 explainer:
   ros__parameters:
@@ -25,6 +28,7 @@ explainer:
     planner: symk
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
+    follow_run: ""              # executor run to follow; "": the first plan's; "*": any (README)
 
 mock_human:
   ros__parameters:
@@ -34,3 +38,5 @@ mock_human:
     planner_timeout_s: 60.0
     transcript: false           # print what the person experiences on stdout (oeg demo sets it)
     explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step
+    follow_run: ""              # executor run to follow; "": the first plan's; "*": any
+    autostart: true
