@@ -16,8 +16,9 @@ rover_executor:
     fail_at_step: -1            # inject one failure at this step of the first plan (-1: off)
     fail_every: 0               # a step fails every this many steps (0: off; oeg soak)
     missions: 1                 # run the mission this many times, each from the initial state
-    min_subscribers: 0          # start once /plan_step has this many subscribers ...
+    min_subscribers: 0          # start once /plan_step and /plan have this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
+    timeline_file: ""           # append every step event as JSON lines (oeg demo --timeline); "": off
     autostart: true             # configure and activate at once (false: wait for a lifecycle manager)
 
 explainer:
@@ -29,6 +30,7 @@ explainer:
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any (README)
+    timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
 
 mock_human:
   ros__parameters:

@@ -132,6 +132,11 @@ def _validator(schema: str) -> Callable[[Any], Any]:
     return check
 
 
+def prepare(schema: str) -> None:
+    """Build the schema's validator now (at node start-up), not when the first message must wait for it."""
+    _validator(schema)
+
+
 def validate(schema: str, payload: Any) -> None:
     """Raise MessageError naming the first violation unless ``payload`` matches ``schema``."""
     import fastjsonschema

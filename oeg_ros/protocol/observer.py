@@ -23,7 +23,7 @@ from oeg_ros.core.features import Change, apply_changes
 from oeg_ros.core.model import Model, Step
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol.messages import DuplicateMessage, MessageError, OutOfTurnMessage, StaleMessage, step_json
-from oeg_ros.protocol.tracking import PlanTracker, is_older
+from oeg_ros.protocol.tracking import PlanTracker, check_turn, is_older
 
 OFFER_LIMIT = 1000
 OFFER_STEPS = 50_000
@@ -212,13 +212,7 @@ class Observer:
         plan may be any step (a mock human started mid-plan joins there).
         """
         self.check_plan(plan_id)
-        if not 0 <= index <= len(self.steps) or self._judge is None:
-            raise MessageError(f"step {index} is not in plan {plan_id}")
-        if index in self.judged:
-            raise DuplicateMessage(f"step {index} of plan {plan_id} was judged already")
-        nxt = max(self.judged) + 1 if self.judged else index
-        if index != nxt:
-            raise OutOfTurnMessage(f"EXECUTING for step {index} of plan {plan_id}, but step {nxt} comes next")
+        check_turn("EXECUTING", plan_id, index, len(self.steps), self.judged)
 
     def check_end(self, plan_id: str) -> None:
         """Raise unless the end of the current plan was judged and its summary not given yet."""

@@ -26,7 +26,7 @@ from __future__ import annotations
 from collections import OrderedDict
 from dataclasses import dataclass
 
-from oeg_ros.protocol.messages import DuplicateMessage, ForeignMessage, StaleMessage
+from oeg_ros.protocol.messages import DuplicateMessage, ForeignMessage, MessageError, OutOfTurnMessage, StaleMessage
 
 ANY_RUN = "*"
 RETIRED_LIMIT = 256
@@ -116,3 +116,20 @@ class PlanTracker:
         self.check_followed(plan_id)
         what = "an old" if self.is_stale(plan_id) else "an unknown"
         raise StaleMessage(f"message for {what} plan {plan_id} (current: {self.current})")
+
+
+def check_turn(what: str, plan_id: str, index: int, steps: int, done: set[int]) -> None:
+    """Raise unless ``what`` (a PENDING, an EXECUTING) for step ``index`` is the one that comes next.
+
+    ``done`` holds the steps of the current plan handled already. Only the
+    step after the last of them is in turn; while ``done`` is empty any step
+    is (a node that joins mid-plan, e.g. a restarted explainer, starts where
+    the executor is).
+    """
+    if not 0 <= index <= steps:
+        raise MessageError(f"step {index} is beyond the end of plan {plan_id} ({steps} steps)")
+    if index in done:
+        raise DuplicateMessage(f"{what} for step {index} of plan {plan_id}, which was handled already")
+    nxt = max(done) + 1 if done else index
+    if index != nxt:
+        raise OutOfTurnMessage(f"{what} for step {index} of plan {plan_id}, but step {nxt} comes next")

@@ -1,8 +1,10 @@
 """What every oeg_ros node shares: QoS, JSON topics, lifecycle, parameters, diagnostics, a worker, main().
 
-Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`),
-hand the work to a :class:`Worker` thread and return, so no callback ever
-blocks an executor on a planner call.
+Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`)
+and either answer at once from ROS-free state (the explainer, whose planner
+work runs on its own scan thread) or hand the work to a :class:`Worker`
+thread (the mock human), so no callback ever blocks an executor on a
+planner call.
 """
 
 from __future__ import annotations
@@ -178,6 +180,7 @@ class JsonNode(LifecycleNode):
     def json_publisher(self, topic: str) -> Callable[[dict[str, Any]], None]:
         """Return publish(payload): validate against the topic's schema, then send."""
         schema = messages.TOPICS[topic]
+        messages.prepare(schema)
         pub = self.create_publisher(String, topic, QOS[topic])
 
         def publish(payload: dict[str, Any]) -> None:
@@ -186,9 +189,10 @@ class JsonNode(LifecycleNode):
         publish.publisher = pub  # type: ignore[attr-defined]
         return publish
 
-    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> None:
+    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> Any:
         """Subscribe: valid payloads go to ``handler``; bad ones are logged, counted and dropped."""
         schema = messages.TOPICS[topic]
+        messages.prepare(schema)  # the first plan must not wait for jsonschema to load
 
         def callback(msg: String) -> None:
             try:
@@ -198,7 +202,7 @@ class JsonNode(LifecycleNode):
                 return
             self.guard(topic, handler, payload)
 
-        self.create_subscription(String, topic, callback, READ_QOS[topic])
+        return self.create_subscription(String, topic, callback, READ_QOS[topic])
 
     def drop(self, topic: str, err: MessageError) -> None:
         """Log and count a message that is dropped; the node keeps serving."""
