@@ -337,15 +337,24 @@ def test_executor_with_autostart_off_waits_for_a_lifecycle_manager(world: Any) -
     rec.spin_until(lambda: change.service_is_ready() and get_state.service_is_ready(), 60, "lifecycle services")
 
     def call(client: Any, request: Any) -> Any:
-        future = client.call_async(request)
-        rec.spin_until(future.done, 60, f"the answer of {client.srv_name}")
-        return future.result()
+        # A request sent just as the service is discovered can go unanswered (its reply path is
+        # not matched yet): ask again, a bounded number of times. GetState is idempotent, and a
+        # ChangeState sent twice fails the second time without changing anything.
+        for _ in range(4):
+            future = client.call_async(request)
+            try:
+                rec.spin_until(future.done, 15, f"the answer of {client.srv_name}")
+            except AssertionError:
+                continue
+            return future.result()
+        raise AssertionError(f"no answer from {client.srv_name}")
 
     assert call(get_state, GetState.Request()).current_state.label == "unconfigured"
     assert rec.of("/plan") == []  # nothing planned or published before it is configured and activated
-    for transition in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
-        assert call(change, ChangeState.Request(transition=Transition(id=transition))).success
-    assert call(get_state, GetState.Request()).current_state.label == "active"
+    for transition, state in ((Transition.TRANSITION_CONFIGURE, "inactive"),
+                              (Transition.TRANSITION_ACTIVATE, "active")):
+        call(change, ChangeState.Request(transition=Transition(id=transition)))
+        assert call(get_state, GetState.Request()).current_state.label == state
     rec.spin_until(lambda: bool(rec.of("/plan_step", status="SUCCEEDED", step={"index": 5, "action": None,
                                                                               "args": []})),
                    RUN_TIMEOUT_S, "the mission, run once activated")

@@ -39,6 +39,14 @@ class Explainer(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("explainer", **kwargs)
+        self._given_oracle = oracle
+        self.events: EventLog | None = None
+        self._scanner: threading.Thread | None = None
+        self._subscribed = False
+        self._wake, self._stop = threading.Event(), threading.Event()
+
+    def configure(self) -> None:
+        """Read the parameters and both models; open the topics this node publishes."""
         d = demo_dir()
         rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
         rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
@@ -61,7 +69,7 @@ class Explainer(JsonNode):
             phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         narrator = Narrator(robot, api.load_phrases(phrases or None))
-        self.oracle = oracle or api.make_oracle(planner, timeout)
+        self.oracle = self._given_oracle or api.make_oracle(planner, timeout)
         self.session = Session(robot, human, self.oracle, strategy, mode, narrator, log=self._log, follow=follow)
         self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
         self.pub_explanation = self.json_publisher("/explanation")
@@ -74,19 +82,36 @@ class Explainer(JsonNode):
         self._busy_s = 0.0
         self._failure = ""
         self._reporting = threading.RLock()  # both threads report; a failure goes out once, before its fallback
-        self._wake, self._stop = threading.Event(), threading.Event()
-        self.json_subscription("/plan", self._plan)
-        self.json_subscription("/plan_step", self.on_step)
-        self.json_subscription("/human_model/update", self._update)
-        self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
-        self._scanner.start()
+
+    def activate(self) -> None:
+        """Start serving: subscribe (the latched plan arrives now) and start the scan thread."""
+        if not self._subscribed:
+            self._subscribed = True
+            self.json_subscription("/plan", self._plan)
+            self.json_subscription("/plan_step", self.on_step)
+            self.json_subscription("/human_model/update", self._update)
+        if self._scanner is None or not self._scanner.is_alive():
+            self._stop.clear()
+            self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
+            self._scanner.start()
+
+    def deactivate(self) -> None:
+        """Stop the scan thread (a planner call in flight ends with its own timeout)."""
+        self._stop.set()
+        self._wake.set()
+        if self._scanner is not None:
+            self._scanner.join(timeout=5.0)
 
     def close(self) -> None:
-        self._stop.set()
-        self.session.stop()
-        self._wake.set()
-        self._scanner.join(timeout=5.0)  # a planner call in flight ends with its own timeout
-        self.events.close()
+        if hasattr(self, "session"):
+            self.session.stop()
+        self.deactivate()
+        if self.events is not None:
+            self.events.close()
+
+    def _event(self, kind: str, t: float, **fields: Any) -> None:
+        if self.events is not None:
+            self.events.write(kind, t, **fields)
 
     def _log(self, level: str, msg: str) -> None:
         # One call site per severity: rclpy refuses to change a call site's severity.
@@ -110,7 +135,7 @@ class Explainer(JsonNode):
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
         self.session.start_plan(plan_id, prefix, steps)
-        self.events.write("plan", time.time(), plan_id=plan_id)
+        self._event("plan", time.time(), plan_id=plan_id)
         self._wake.set()
         self._publish_counts()
         parked, self._parked = self._parked, None
@@ -168,7 +193,7 @@ class Explainer(JsonNode):
         if calls:
             self._busy_s += t1 - t0
             self.diag.set("last_planner_work", f"{t0:.3f}-{t1:.3f} s (epoch), {calls} planner calls: {worked.what}")
-        self.events.write("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
+        self._event("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
                           plan_id=self.session.plan_id or "")
         self._publish_counts()  # a planner failure is reported before the fallback it causes
         for clearance in worked.clearances:
@@ -183,7 +208,7 @@ class Explainer(JsonNode):
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self.events.write("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
+        self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
         with self._reporting:
             self._publish_counts()
             if expl is not None and not expl.minimal and clearance.message:
