@@ -55,6 +55,7 @@ QOS: dict[str, QoSProfile] = {
     "/explainer/status": EVENTS,
     "/human/feedback": EVENTS,
     "/human_model/update": LATCHED_LOG,
+    "/human/question": EVENTS,
 }
 # Dropped messages are counted by kind (see messages.counter_of); "evicted" counts
 # entries a bounded structure let go of, "errors" unexpected failures.

@@ -31,7 +31,7 @@ from oeg_ros.resources import demo_dir
 from oeg_ros.tools.args import positive_float
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
-NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
+NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human", "display": "display"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -53,6 +53,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
     p.add_argument("--run-timeout", type=positive_float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
+    p.add_argument("--display", action="store_true", help="also run the live display and open it in a browser")
+    p.add_argument("--display-port", type=int, default=8040, help="port of the live display (0: any free one)")
+    p.add_argument("--speak", action="store_true",
+                   help="say each explanation with espeak-ng (WAV files in --speech-dir without an audio device)")
+    p.add_argument("--speech-dir", default="", help="folder of the WAV files (default: <tmp>/oeg_ros_speech)")
     p.add_argument("--timeline", default=None, metavar="FILE.png",
                    help="draw when each step was announced, cleared, started and finished, and when the "
                         "explainer's planner calls ran")
@@ -110,7 +115,7 @@ def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, li
     models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
     human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
     planning = {"planner": args.planner, "planner_timeout_s": float(args.planner_timeout)}
-    return {
+    out = {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
              "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"]}),
@@ -118,9 +123,16 @@ def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, li
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
         "rover_executor": node_command("rover_executor") + ros_args(
             {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": 2,
+             "clearance_timeout_s": float(args.clearance_timeout),
+             "min_subscribers": 3 if args.display or args.speak else 2,
              "timeline_file": timeline["rover_executor"]}),
     }
+    if args.display or args.speak:
+        # The display serves the page and speaks; it starts before the executor, which waits for it.
+        display = node_command("display") + ros_args(
+            {"port": args.display_port, "speak": bool(args.speak), "speech_dir": args.speech_dir})
+        out = {"display": display, **out}
+    return out
 
 
 class Demo:
@@ -140,11 +152,28 @@ class Demo:
         hook = death_signal()  # the demo has no other thread yet, so a pre-exec hook is safe
         for name, cmd in commands(self.args, Path(self.tmp.name)).items():
             self.logs[name] = Path(self.tmp.name) / f"{name}.log"
-            err = None if self.args.verbose else self.logs[name].open("w")
+            err = None if self.args.verbose and name != "display" else self.logs[name].open("w")
             out = subprocess.PIPE if name == "mock_human" else err
             self.procs[name] = subprocess.Popen(cmd, env=self.env, stdout=out, stderr=err, text=True,
                                                 preexec_fn=hook)
         threading.Thread(target=self._relay, daemon=True).start()
+        if "display" in self.procs:
+            threading.Thread(target=self._open_display, daemon=True).start()
+
+    def _open_display(self) -> None:
+        """Print the display's URL once it serves (and open it in a browser with --display)."""
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and self.procs["display"].poll() is None:
+            text = self.logs["display"].read_text(errors="replace") if self.logs["display"].is_file() else ""
+            m = re.search(r"display at (http://\S+/)(.*)", text)
+            if m:
+                print(f"oeg demo: live display at {m.group(1)}{m.group(2)}", flush=True)
+                if self.args.display:
+                    import webbrowser
+
+                    webbrowser.open(m.group(1))  # beside the terminal transcript; no browser: nothing happens
+                return
+            time.sleep(0.2)
 
     def _relay(self) -> None:
         stream = self.procs["mock_human"].stdout
