@@ -43,6 +43,12 @@ mock_human:
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any
     autostart: true
 
+recorder:
+  ros__parameters:
+    file: ""                    # MCAP file to write (required); oeg replay FILE prints its transcript
+    diagnostics: true           # also record /diagnostics
+    stop_on_summary: false      # finish the file and exit once the mock human's summary is recorded
+
 display:
   ros__parameters:
     host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)
