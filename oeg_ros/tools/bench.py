@@ -12,7 +12,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -25,6 +25,12 @@ from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.planners.pools import CLUSTER_HELP
 from oeg_ros.resources import ROVERS_ENV, rovers_dir
 from oeg_ros.tools.args import positive_float, positive_int
+
+# The authors' Java implementation (satisficing planner), best OEG variant,
+# seconds per problem on a 2-core machine like ours (issue 8): the yardstick
+# `oeg bench` prints beside every row.
+PEER_S = {"p01": 10.0, "p02": 6.0, "p03": 4.0, "p04": 4.0, "p05": 51.0, "p06": 26.0, "p07": 40.0, "p08": 20.0,
+          "p09": 117.0, "p10": 132.0}
 
 
 def problem_file(data: Path, name: str) -> Path:
@@ -66,6 +72,15 @@ class Row:
     steps: tuple[int, ...] = ()
     minimal: bool = True  # False: some part is the complete fallback (mode plan only)
     predicted_share: float | None = None  # the human-study measure (README), when asked for and in time
+    cpu_s: float = 0.0  # CPU of this process and its reaped planner processes: the load-independent figure
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process plus every child it has waited for (planner searches, killed ones too)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def run_strategy(
@@ -91,13 +106,15 @@ def run_strategy(
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
     start = time.monotonic()
     oracle.deadline = start + timeout
+    cpu0 = cpu_seconds()
     rec = Reconciler(robot, human, plan, oracle, mode, progress=progress, naive=naive)
     try:
         res = rec.run(strategy, cost)
     except PlannerError as err:
         status = "timeout" if err.timeout else f"error: {err}"
         return Row(problem, strategy, mode.value, status, len(plan), planner_calls=oracle.stats.planner_calls,
-                   cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start)
+                   cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start,
+                   cpu_s=round(cpu_seconds() - cpu0, 1))
     sizes = [len(p.changes) for p in res.parts]
     row = Row(
         problem, strategy, mode.value, "ok", len(plan), len(sizes), sum(sizes), max(sizes, default=0),
@@ -105,6 +122,7 @@ def run_strategy(
         oracle.stats.cache_hits + oracle.stats.bound_hits, round(time.monotonic() - start, 2),
         tuple(p.step for p in res.parts),
         all(p.minimal for p in res.parts),
+        cpu_s=round(cpu_seconds() - cpu0, 1),
     )
     if predict:
         # After the strategy's own figures are taken, within the same budget and oracle
@@ -149,7 +167,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
     p.add_argument("--cluster", metavar="ADDRESS", default=None, help=CLUSTER_HELP)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
+    p.add_argument("--naive-problems", default=None, help="problems for the naive run (default: --problems)")
+    p.add_argument("--naive-timeout", type=float, default=None,
+                   help="seconds per problem for the naive run (default: --timeout)")
     p.add_argument("--json", help="also write the rows to this JSON file")
+    p.add_argument("--per-call", action="store_true",
+                   help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
     p.set_defaults(func=main)
 
 
@@ -163,8 +186,11 @@ def main(args: argparse.Namespace) -> int:
     mode = Mode(args.explicability)
     strategies = [s.strip() for s in args.strategies.split(",") if s.strip()]
     rows: list[Row] = []
+    failed: list[str] = []  # problems where no strategy could run
     header = (f"{'problem':<8}{'strategy':<14}{'status':<9}{'len':>4}{'parts':>6}{'total':>6}{'max':>5}"
-              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'robot_s':>9}{'x_robot':>8}")
+              f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'cpu_s':>8}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
+    if args.per_call:
+        return _per_call(data, args)
     print(header, flush=True)
     t0 = time.monotonic()
     pool = None
@@ -185,26 +211,47 @@ def main(args: argparse.Namespace) -> int:
             planned = pool.submit(robot_call, robot, args.planner, args.timeout) if pool is not None else None
             loaded.append((name, robot, human, planned))
         todo = [(s, False) for s in strategies] + ([("oeg-minimal", True)] if args.naive else [])
-        for name, label, robot_s, row in _runs(loaded, todo, args, mode, pool, t0):
+        for name, label, robot_s, row in _runs(loaded, todo, args, mode, pool, t0, failed):
             if label.endswith(" naive"):
                 row.strategy = "naive-min"
             rows.append(row)
             ratio = row.wall_s / robot_s if robot_s else 0.0
+            peer = PEER_S.get(name)
+            vs_peer = f"{peer:>8.0f}{row.wall_s / peer:>8.2f}" if peer else f"{'-':>8}{'-':>8}"
             print(f"{name:<8}{row.strategy:<14}{row.status[:8]:<9}{row.plan_length:>4}{row.parts:>6}{row.total:>6}"
-                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{robot_s:>9.2f}"
-                  f"{ratio:>8.1f}", flush=True)
+                  f"{row.largest:>5}{row.planner_calls:>7}{row.cache_hits:>7}{row.wall_s:>9.1f}{row.cpu_s:>8.1f}"
+                  f"{robot_s:>9.2f}{ratio:>8.1f}{vs_peer}", flush=True)
     finally:
         if pool is not None:
             pool.close()
     if args.naive:
         _print_ratios(rows)
+    _print_targets(rows, failed)
     if args.json:
         Path(args.json).write_text(json.dumps([asdict(r) for r in rows], indent=1))
     return Exit.OK
 
 
+def _per_call(data: Path, args: argparse.Namespace) -> int:
+    """``--per-call``: the same h* calls through unified-planning and direct, per problem (no strategies)."""
+    from oeg_ros.api import load_pair
+    from oeg_ros.tools.bench_calls import per_call
+
+    print(f"{'problem':<8}{'path':<8}{'calls':>6}{'median_s':>10}{'total_s':>10}", flush=True)
+    for name in expand_problems(args.problems):
+        pfile = problem_file(data, name)
+        try:
+            robot, human = load_pair(data / args.robot_domain, pfile, data / args.human_domain, pfile)
+            plan, _, _ = robot_call(robot, args.planner, args.timeout)
+        except OegError as err:
+            print(f"{name:<8}error: {err}", flush=True)
+            continue
+        print("\n".join(per_call(name, robot, human, plan, args.timeout)), flush=True)
+    return Exit.OK
+
+
 def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namespace, mode: Mode,
-          pool: Pool | None, t0: float) -> Iterator[tuple[str, str, float, Row]]:
+          pool: Pool | None, t0: float, failed: list[str]) -> Iterator[tuple[str, str, float, Row]]:
     """Yield (problem, label, robot seconds, row) in problem and strategy order.
 
     Locally each run goes in turn, its planner calls ``--jobs`` at a time; on
@@ -218,11 +265,15 @@ def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namesp
                 robot, args.planner, args.timeout)
         except OegError as err:
             print(f"{name:<8}error: {err}", flush=True)
+            failed.append(f"{name} (no robot plan: {err})")
             continue
         for strategy, naive in todo:
+            if naive and args.naive_problems is not None and name not in expand_problems(args.naive_problems):
+                continue
             label = strategy + (" naive" if naive else "")
             job = (name, robot, human, plan, cost, strategy)
-            opts = {"planner": args.planner, "timeout": args.timeout, "mode": mode, "naive": naive}
+            budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
+            opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive}
             if pool is None:
                 print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
                 yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]
@@ -244,3 +295,16 @@ def _print_ratios(rows: list[Row]) -> None:
                 print(f"  {prob} vs {ours:<12} calls {naive.planner_calls}/{r.planner_calls} = "
                       f"{naive.planner_calls / r.planner_calls:5.1f}x   wall {naive.wall_s:.1f}/{r.wall_s:.1f} = "
                       f"{naive.wall_s / r.wall_s:5.1f}x")
+
+
+def _print_targets(rows: list[Row], failed: Sequence[str] = ()) -> None:
+    """Say, per target of issue 8, whether this run meets it (x_peer is our wall time over the peer's)."""
+    unfinished = [f"{r.problem} {r.strategy} ({r.status})" for r in rows
+                  if r.status != "ok" and r.strategy != "naive-min"] + list(failed)
+    slower = [f"{r.problem} {r.wall_s:.1f}/{PEER_S[r.problem]:g} s" for r in rows
+              if r.strategy == "oeg" and r.problem in PEER_S and (r.status != "ok" or r.wall_s >= PEER_S[r.problem])]
+    oeg = [r for r in rows if r.strategy == "oeg" and r.status == "ok"]
+    print("\ntargets:")
+    print(f"  every run finished: {'yes' if not unfinished else 'no: ' + ', '.join(unfinished)}")
+    if oeg:
+        print(f"  oeg faster than the peer on every problem: {'yes' if not slower else 'no: ' + ', '.join(slower)}")
