@@ -22,7 +22,8 @@ setup(
     # The display's page, script and style ship inside the package: nothing is loaded from the internet.
     package_data={"oeg_ros.protocol": ["display_assets/*"]},
     install_requires=[
-        "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "PyYAML", "aiohttp",
+        "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "fastjsonschema", "PyYAML",
+        "aiohttp",
         "mcap", "mcap-ros2-support", "dask", "distributed",
     ],
     extras_require={"report": ["matplotlib"]},

@@ -174,6 +174,22 @@ def test_the_nodes_explain_exactly_what_oeg_explain_json_says(world: Any, case: 
     assert rec.summaries()[-1]["surprises"] == 0 and rec.order_problems() == []
 
 
+def test_demo_reports_a_node_that_cannot_start_with_its_exit_code(tmp_path: Path) -> None:
+    files = write_tiny(tmp_path)
+    when = tmp_path / "when.pddl"
+    when.write_text(Path(files["robot_domain"]).read_text().replace(
+        ":effect (calibrated ?c))", ":effect (when (at ?r ?w) (calibrated ?c)))"))
+    env = ros_env(tmp_path / "ros_log", domain_id())
+    oeg = Path(sys.executable).parent / "oeg"
+    cmd = [str(oeg) if oeg.is_file() else sys.executable, *([] if oeg.is_file() else ["-m", "oeg_ros"])]
+    res = subprocess.run([*cmd, "demo", "--robot-domain", str(when), "--robot-problem", files["robot_problem"],
+                          "--human-domain", files["human_domain"], "--domain-id", env["ROS_DOMAIN_ID"]],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 3, res.stdout + res.stderr
+    assert "exited with code 3" in res.stderr and "not supported" in res.stderr
+    assert "without a summary" not in res.stderr
+
+
 def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> None:
     nodes, rec, files = world
     start_all(nodes, files, fail_at_step=1)
@@ -262,6 +278,8 @@ def test_bad_parameters_make_each_node_exit_non_zero_with_one_clear_error(tmp_pa
     mismatched = tmp_path / "mismatched.pddl"
     mismatched.write_text(Path(files["human_domain"]).read_text().replace("?y", "?to"))  # move's parameter names
     tiny = {k: files[k] for k in ("robot_domain", "robot_problem")}
+    latin1 = tmp_path / "latin1.plan"
+    latin1.write_bytes("(calibrate rover0 cam0 w0) ; caméra\n".encode("latin-1"))
     cases = {
         "missing file": ("explainer", {**tiny, "human_domain": str(tmp_path / "nope.pddl")}, 3, "not found"),
         "unparsable PDDL": ("rover_executor", {**tiny, "robot_domain": str(garbage)}, 3, "cannot parse"),
@@ -271,6 +289,11 @@ def test_bad_parameters_make_each_node_exit_non_zero_with_one_clear_error(tmp_pa
         "missing plan file": ("rover_executor", {**tiny, "plan_file": str(tmp_path / "nope.plan")}, 4,
                               "cannot read plan file"),
         "wrong parameter type": ("rover_executor", {**tiny, "step_duration_s": "slow"}, 2, "step_duration_s"),
+        "unknown planner": ("mock_human", {**tiny, "human_domain": files["human_domain"], "planner": "bogus"}, 2,
+                            "unknown planner 'bogus'"),
+        "plan file not UTF-8": ("rover_executor", {**tiny, "plan_file": str(latin1)}, 4, f"{latin1}: plan file is "
+                                "not UTF-8"),
+        "negative mission count": ("rover_executor", {**tiny, "missions": 0}, 2, "missions >= 1"),
     }
     env = ros_env(tmp_path / "ros_log", domain_id())
     procs = {case: subprocess.Popen(node_command(node) + ros_args(params), env=env, stdout=subprocess.PIPE,
@@ -300,3 +323,39 @@ def test_human_model_update_spares_an_explanation_the_human_no_longer_needs(worl
     assert [i for _, i in explained(rec)] == [0]  # driving back needs no explanation now
     summary = rec.summaries()[-1]
     assert (summary["surprises"], summary["explanations"]) == (0, 1)
+
+
+def test_executor_with_autostart_off_waits_for_a_lifecycle_manager(world: Any) -> None:
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    nodes, rec, files = world
+    nodes.start("rover_executor", robot_domain=files["robot_domain"], robot_problem=files["robot_problem"],
+                plan_file=files["plan_file"], step_duration_s=0.0, wait_for_explainer=False, autostart=False)
+    get_state = rec.node.create_client(GetState, "/rover_executor/get_state")
+    change = rec.node.create_client(ChangeState, "/rover_executor/change_state")
+    rec.spin_until(lambda: change.service_is_ready() and get_state.service_is_ready(), 60, "lifecycle services")
+
+    def call(client: Any, request: Any) -> Any:
+        # A request sent just as the service is discovered can go unanswered (its reply path is
+        # not matched yet): ask again, a bounded number of times. GetState is idempotent, and a
+        # ChangeState sent twice fails the second time without changing anything.
+        for _ in range(4):
+            future = client.call_async(request)
+            try:
+                rec.spin_until(future.done, 15, f"the answer of {client.srv_name}")
+            except AssertionError:
+                continue
+            return future.result()
+        raise AssertionError(f"no answer from {client.srv_name}")
+
+    assert call(get_state, GetState.Request()).current_state.label == "unconfigured"
+    assert rec.of("/plan") == []  # nothing planned or published before it is configured and activated
+    for transition, state in ((Transition.TRANSITION_CONFIGURE, "inactive"),
+                              (Transition.TRANSITION_ACTIVATE, "active")):
+        call(change, ChangeState.Request(transition=Transition(id=transition)))
+        assert call(get_state, GetState.Request()).current_state.label == state
+    rec.spin_until(lambda: bool(rec.of("/plan_step", status="SUCCEEDED", step={"index": 5, "action": None,
+                                                                              "args": []})),
+                   RUN_TIMEOUT_S, "the mission, run once activated")
+    assert len(rec.of("/plan")) == 1

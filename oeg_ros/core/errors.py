@@ -66,6 +66,7 @@ class Exit(IntEnum):
     BAD_PLAN = 4
     PLANNER = 5
     INTERRUPTED = 130  # Ctrl-C: 128 + SIGINT, as shells report it
+    TERMINATED = 143  # SIGTERM: 128 + 15
 
 
 def exit_code(err: OegError) -> Exit:

@@ -101,6 +101,14 @@ class Model:
         return {a.name: a for a in self.actions}
 
     @cached_property
+    def predicate_arity(self) -> dict[str, int]:
+        return {name: len(sig) for name, sig in self.predicates}
+
+    @cached_property
+    def object_names(self) -> frozenset[str]:
+        return frozenset(o for o, _ in self.objects)
+
+    @cached_property
     def uses_negation(self) -> bool:
         return any(a.neg_pre for a in self.actions)
 
@@ -228,6 +236,8 @@ def read_plan(path: str) -> tuple[Step, ...]:
             text = fh.read()
     except OSError as err:
         raise PlanError(f"cannot read plan file: {err.strerror}", context=path) from None
+    except UnicodeDecodeError as err:
+        raise PlanError(f"plan file is not UTF-8 text (byte {err.start})", context=path) from None
     return parse_plan(text, path)
 
 

@@ -49,9 +49,9 @@ from oeg_ros.protocol.messages import (
     MessageError,
     StaleMessage,
     changes_from_json,
-    is_older,
 )
 from oeg_ros.protocol.schedule import Schedule
+from oeg_ros.protocol.tracking import PlanTracker, check_turn
 
 # The explainer also runs without explaining ("none"), to show what would surprise.
 NODE_STRATEGIES = (*STRATEGIES, "none")
@@ -81,6 +81,7 @@ class Session:
         mode: Mode | str = Mode.TIE_ROBUST,
         narrator: Narrator | None = None,
         log: Log | None = None,
+        follow: str = "",
     ) -> None:
         if strategy not in NODE_STRATEGIES:
             raise UsageError(f"unknown strategy {strategy!r}; choose one of {', '.join(NODE_STRATEGIES)}")
@@ -89,10 +90,9 @@ class Session:
         self.narrator = narrator or Narrator(robot)
         self.delta = frozenset(delta(robot, human))
         self.known: set[Change] = set()
-        self.plan_id: str | None = None
+        self.tracker = PlanTracker(follow)  # whose plans are adopted; which are stale (README: the rule)
         self.prefix: tuple[Step, ...] = ()
         self.steps: tuple[Step, ...] = ()
-        self.retired: set[str] = set()
         self.given: dict[int, Explanation] = {}
         self.earlier: dict[int, tuple[Change, ...]] = {}  # steps explained by an earlier explainer
         self.cleared: set[int] = set()
@@ -113,6 +113,10 @@ class Session:
         return len(self.steps)
 
     @property
+    def plan_id(self) -> str | None:
+        return self.tracker.current
+
+    @property
     def failure(self) -> str:
         """Why the last scan stopped early (a planner timeout or error); "" when it did not."""
         return self.schedule.failure
@@ -120,13 +124,8 @@ class Session:
     def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
         """Adopt a new plan; its scan starts with the next :meth:`work` call (nothing is computed here)."""
         with self._lock:
-            if plan_id == self.plan_id:
-                raise DuplicateMessage(f"plan {plan_id} is already the current plan")
-            if self.is_stale(plan_id):
-                raise StaleMessage(f"plan {plan_id} was replaced already")
-            if self.plan_id is not None:
-                self.retired.add(self.plan_id)
-            self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
+            self.tracker.adopt(plan_id)  # raises for the current, a stale or another run's plan
+            self.prefix, self.steps = tuple(prefix), tuple(steps)
             self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
             self.schedule, self._waiting, self._failed_at = Schedule(self.n), None, {}
             full = self.prefix + self.steps
@@ -285,13 +284,25 @@ class Session:
     # -- requests ---------------------------------------------------------------
     def is_stale(self, plan_id: str) -> bool:
         """Tell whether ``plan_id`` names a plan that was replaced (seen, or older in the same run)."""
-        return plan_id in self.retired or is_older(plan_id, self.plan_id)
+        return self.tracker.is_stale(plan_id)
+
+    def follows(self, plan_id: str) -> bool:
+        return self.tracker.follows(plan_id)
 
     def check_plan(self, plan_id: str) -> None:
-        """Raise StaleMessage unless ``plan_id`` is the current plan."""
-        if plan_id != self.plan_id:
-            what = "an old" if self.is_stale(plan_id) else "an unknown"
-            raise StaleMessage(f"message for {what} plan {plan_id} (current: {self.plan_id})")
+        """Raise StaleMessage (ForeignMessage for another run) unless ``plan_id`` is the current plan."""
+        self.tracker.check_current(plan_id)
+
+    def passed(self, plan_id: str, index: int) -> None:
+        """Note that the executor ran step ``index`` without our clearance (it stopped waiting)."""
+        with self._lock:
+            self.check_plan(plan_id)
+            if index in self.cleared:
+                return  # we cleared it after all, late: nothing to catch up on
+            check_turn("EXECUTING without clearance", plan_id, index, self.n, self.cleared)
+            if self._waiting == index:
+                self._waiting = None
+            self._adopt(plan_id, index + 1, ())
 
     def pending(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]] = ()) -> Clearance | None:
         """Handle a PENDING announcement: adopt the executor's record, then clear the step if decided.
@@ -314,10 +325,16 @@ class Session:
         """
         with self._lock:
             self.check_plan(plan_id)
+            check_turn("PENDING", plan_id, index, self.n, self.cleared)
+            return self._adopt(plan_id, index, record)
+
+    def _adopt(self, plan_id: str, index: int, record: Iterable[Mapping[str, Any]]) -> bool:
+        with self._lock:
             news = False
             for rec in record:
                 changes = self._in_delta(changes_from_json(rec["changes"]), "executor record")
-                if rec["plan_id"] == plan_id and rec["index"] not in self.given and changes:
+                mine = rec["plan_id"] == plan_id and rec["index"] <= self.n
+                if mine and rec["index"] not in self.given and changes:
                     self.earlier.setdefault(rec["index"], tuple(changes))
                 for c in changes:
                     if c not in self.known:

@@ -1,4 +1,4 @@
-"""What every oeg_ros node shares: QoS, JSON topics, parameters, diagnostics, a worker, main().
+"""What every oeg_ros node shares: QoS, JSON topics, lifecycle, parameters, diagnostics, a worker, main().
 
 Nodes stay thin: callbacks decode a message (via :mod:`oeg_ros.protocol.messages`)
 and either answer at once from ROS-free state (the explainer, whose planner
@@ -21,16 +21,21 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from oeg_ros import api
 from oeg_ros.core.errors import Exit, MessageError, OegError, exit_code
 from oeg_ros.protocol import messages
 
 # Late joiners (and a restarted explainer) must see the current plan and the
 # explanations given so far: both are latched. Step and status traffic is
-# reliable but volatile: it is only meaningful to whoever is there.
+# reliable but volatile: it is only meaningful to whoever is there. It keeps
+# every sample until each reader took it (KEEP_ALL): with 0 s steps the executor
+# outpaces a loaded mock human, and a KEEP_LAST queue then dropped the oldest
+# steps unseen (found by `oeg soak`); now a slow reader slows the writer instead.
 LATCHED_PLAN = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -40,7 +45,7 @@ LATCHED_LOG = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 EVENTS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
+    history=HistoryPolicy.KEEP_ALL, depth=100,
     reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
 )
 QOS: dict[str, QoSProfile] = {
@@ -52,15 +57,28 @@ QOS: dict[str, QoSProfile] = {
     "/human_model/update": LATCHED_LOG,
     "/human/question": EVENTS,
 }
-COUNTERS = ("invalid", "oversized", "stale", "duplicate", "timeouts")
+# Dropped messages are counted by kind (see messages.counter_of); "evicted" counts
+# entries a bounded structure let go of, "errors" unexpected failures.
+# What a node reads: like QOS, but /plan keeps a burst (the writer still latches
+# only its last plan), so every plan message of a burst is seen and counted.
+READ_QOS: dict[str, QoSProfile] = {**QOS, "/plan": QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=32,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)}
+COUNTERS = ("invalid", "oversized", "stale", "duplicate", "foreign", "out_of_turn", "evicted", "timeouts")
 
 
 class Diagnostics:
-    """Counters published as one DiagnosticStatus on /diagnostics, on change and once a second."""
+    """Counters published as one DiagnosticStatus on /diagnostics, on change and once a second.
+
+    Callbacks, workers and the executor's mission thread all count: every read
+    and write of the counters goes through the lock (:meth:`count`,
+    :meth:`set_count`, :meth:`get`).
+    """
 
     def __init__(self, node: Node) -> None:
         self.node = node
-        self.counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
+        self._counts: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.notes: dict[str, str] = {}
         self.level = DiagnosticStatus.OK
         self.message = "ok"
@@ -70,8 +88,17 @@ class Diagnostics:
 
     def count(self, key: str, n: int = 1) -> None:
         with self._lock:
-            self.counts[key] = self.counts.get(key, 0) + n
+            self._counts[key] = self._counts.get(key, 0) + n
         self.publish()
+
+    def set_count(self, key: str, value: int) -> None:
+        """Set a counter the caller keeps itself (e.g. the session's planner timeouts)."""
+        with self._lock:
+            self._counts[key] = int(value)
+
+    def get(self, key: str) -> int:
+        with self._lock:
+            return self._counts.get(key, 0)
 
     def set(self, key: str, value: Any) -> None:
         with self._lock:
@@ -86,7 +113,7 @@ class Diagnostics:
 
     def publish(self) -> None:
         with self._lock:
-            values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
+            values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self._counts.items())]
             values += [KeyValue(key=k, value=v) for k, v in sorted(self.notes.items())]
             status = DiagnosticStatus(
                 level=self.level,
@@ -103,12 +130,53 @@ class Diagnostics:
             pass
 
 
-class JsonNode(Node):
-    """A node whose topics carry schema-checked JSON in std_msgs/String."""
+class JsonNode(LifecycleNode):
+    """A managed (lifecycle) node whose topics carry schema-checked JSON in std_msgs/String.
+
+    As PlanSys2's nodes, the constructor only creates the node; a subclass
+    reads its parameters and models in :meth:`configure` (on_configure),
+    starts its work in :meth:`activate` and stops it in :meth:`deactivate`.
+    :func:`main_for` drives the transitions itself unless ``autostart`` is
+    false, in which case a lifecycle manager calls ``~/change_state``. A
+    failed configure keeps its error, so the process exits with its code.
+    """
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.diag = Diagnostics(self)
+        self.start_error: Exception | None = None
+
+    def configure(self) -> None:
+        """Read parameters and models, create publishers and subscriptions (raise OegError if bad)."""
+
+    def activate(self) -> None:
+        """Start serving (e.g. the executor's mission)."""
+
+    def deactivate(self) -> None:
+        """Stop what :meth:`activate` started."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self.configure()
+        except (OegError, rclpy.exceptions.ParameterException, TypeError, ValueError) as err:
+            self.start_error = err
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.activate()
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.deactivate()
+        return super().on_deactivate(state)
+
+    def bring_up(self) -> None:
+        """Configure and activate, as a lifecycle manager would; raise the error a configure failed with."""
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise self.start_error or OegError("configuring failed")
+        if self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            raise OegError("activating failed")
 
     def json_publisher(self, topic: str) -> Callable[[dict[str, Any]], None]:
         """Return publish(payload): validate against the topic's schema, then send."""
@@ -135,18 +203,11 @@ class JsonNode(Node):
                 return
             self.guard(topic, handler, payload)
 
-        return self.create_subscription(String, topic, callback, QOS[topic])
+        return self.create_subscription(String, topic, callback, READ_QOS[topic])
 
     def drop(self, topic: str, err: MessageError) -> None:
         """Log and count a message that is dropped; the node keeps serving."""
-        if isinstance(err, messages.OversizedMessage):
-            key = "oversized"
-        elif isinstance(err, messages.StaleMessage):
-            key = "stale"
-        elif isinstance(err, messages.DuplicateMessage):
-            key = "duplicate"
-        else:
-            key = "invalid"
+        key = messages.counter_of(err)
         self.get_logger().warning(f"dropped {key} message on {topic}: {err}")
         self.diag.count(key)
 
@@ -236,6 +297,10 @@ def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None 
     try:
         try:
             node = factory()
+            autostart = node.param("autostart", True, "configure and activate at start (false: wait for a "
+                                   "lifecycle manager to call ~/change_state)")
+            if autostart:
+                node.bring_up()
         except OegError as err:
             rclpy.logging.get_logger(name).error(f"cannot start: {err}")
             return exit_code(err)
@@ -244,15 +309,14 @@ def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None 
             return Exit.USAGE
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        start = getattr(node, "start", None)
-        if start is not None:
-            start()
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         return int(getattr(node, "exit_code", 0))
     finally:
+        # A planner call still running on a worker would outlive us and leave its folder behind.
+        api.stop_planners()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:

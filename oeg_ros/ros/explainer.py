@@ -39,6 +39,14 @@ class Explainer(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("explainer", **kwargs)
+        self._given_oracle = oracle
+        self.events: EventLog | None = None
+        self._scanner: threading.Thread | None = None
+        self._subscribed = False
+        self._wake, self._stop = threading.Event(), threading.Event()
+
+    def configure(self) -> None:
+        """Read the parameters and both models; open the topics this node publishes."""
         d = demo_dir()
         rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
         rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
@@ -50,6 +58,8 @@ class Explainer(JsonNode):
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
         phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
                              "auto: the demo's phrases on the demo robot model, else generic")
+        follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
+                            "run of the first plan adopted; '*': any run, the latest plan takes over")
         timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
                               "(empty: off; `oeg demo --timeline` draws them)")
         if mode not in MODES:
@@ -59,31 +69,50 @@ class Explainer(JsonNode):
             phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         narrator = Narrator(robot, api.load_phrases(phrases or None))
-        self.oracle = oracle or api.make_oracle(planner, timeout)
-        self.session = Session(robot, human, self.oracle, strategy, mode, narrator, log=self._log)
+        self.oracle = self._given_oracle or api.make_oracle(planner, timeout)
+        self.session = Session(robot, human, self.oracle, strategy, mode, narrator, log=self._log, follow=follow)
         self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
         self.events = EventLog(timeline or None, "explainer")
-        self._parked: dict[str, dict[str, Any]] = {}  # PENDING for a plan not received yet
+        # The latest PENDING for a plan not received yet (one: the executor waits on one step at a time).
+        self._parked: dict[str, Any] | None = None
+        self._parked_evicted = 0
         self._reported = {"timeouts": 0, "planner_errors": 0}
         self._busy_s = 0.0
         self._failure = ""
         self._reporting = threading.RLock()  # both threads report; a failure goes out once, before its fallback
-        self._wake, self._stop = threading.Event(), threading.Event()
-        self.json_subscription("/plan", self._plan)
-        self.json_subscription("/plan_step", self.on_step)
-        self.json_subscription("/human_model/update", self._update)
-        self.json_subscription("/human/question", self._question)
-        self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
-        self._scanner.start()
+
+    def activate(self) -> None:
+        """Start serving: subscribe (the latched plan arrives now) and start the scan thread."""
+        if not self._subscribed:
+            self._subscribed = True
+            self.json_subscription("/plan", self._plan)
+            self.json_subscription("/plan_step", self.on_step)
+            self.json_subscription("/human_model/update", self._update)
+            self.json_subscription("/human/question", self._question)
+        if self._scanner is None or not self._scanner.is_alive():
+            self._stop.clear()
+            self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
+            self._scanner.start()
+
+    def deactivate(self) -> None:
+        """Stop the scan thread (a planner call in flight ends with its own timeout)."""
+        self._stop.set()
+        self._wake.set()
+        if self._scanner is not None:
+            self._scanner.join(timeout=5.0)
 
     def close(self) -> None:
-        self._stop.set()
-        self.session.stop()
-        self._wake.set()
-        self._scanner.join(timeout=5.0)  # a planner call in flight ends with its own timeout
-        self.events.close()
+        if hasattr(self, "session"):
+            self.session.stop()
+        self.deactivate()
+        if self.events is not None:
+            self.events.close()
+
+    def _event(self, kind: str, t: float, **fields: Any) -> None:
+        if self.events is not None:
+            self.events.write(kind, t, **fields)
 
     def _log(self, level: str, msg: str) -> None:
         # One call site per severity: rclpy refuses to change a call site's severity.
@@ -98,26 +127,34 @@ class Explainer(JsonNode):
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":
             self._pending(payload)
+        elif payload["status"] == "EXECUTING" and payload.get("cleared") is False:
+            self.session.passed(payload["plan_id"], payload["step"]["index"])  # the executor stopped waiting
+            self._wake.set()
 
     # -- callbacks: cheap, never a planner call -------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
         self.session.start_plan(plan_id, prefix, steps)
-        self.events.write("plan", time.time(), plan_id=plan_id)
+        self._event("plan", time.time(), plan_id=plan_id)
         self._wake.set()
         self._publish_counts()
-        self._parked = {k: v for k, v in self._parked.items() if k == plan_id}
-        parked = self._parked.pop(plan_id, None)
-        if parked is not None:
+        parked, self._parked = self._parked, None
+        if parked is not None and parked["plan_id"] == plan_id:
             self._pending(parked)
+        elif parked is not None:
+            self.drop("/plan_step", messages.StaleMessage(f"PENDING for plan {parked['plan_id']}, never received"))
 
     def _pending(self, payload: dict[str, Any]) -> None:
         s = self.session
         plan_id, index = payload["plan_id"], payload["step"]["index"]
         repeat = payload.get("attempt", 0) > 0
-        if plan_id != s.plan_id and not s.is_stale(plan_id):
-            self._parked[plan_id] = payload  # its /plan is on the way (or we were just restarted)
+        if plan_id != s.plan_id and s.follows(plan_id) and not s.is_stale(plan_id):
+            # Its /plan is on the way (or we were just restarted): keep the latest such PENDING only.
+            if self._parked is not None and self._parked["plan_id"] != plan_id:
+                self._parked_evicted += 1
+                self._publish_counts()
+            self._parked = payload
             return
         if repeat and (s.is_stale(plan_id) or index in s.cleared):
             return  # a re-announcement that crossed our clearance: already answered
@@ -162,7 +199,7 @@ class Explainer(JsonNode):
         if calls:
             self._busy_s += t1 - t0
             self.diag.set("last_planner_work", f"{t0:.3f}-{t1:.3f} s (epoch), {calls} planner calls: {worked.what}")
-        self.events.write("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
+        self._event("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
                           plan_id=self.session.plan_id or "")
         self._publish_counts()  # a planner failure is reported before the fallback it causes
         for clearance in worked.clearances:
@@ -177,7 +214,7 @@ class Explainer(JsonNode):
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self.events.write("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
+        self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
         with self._reporting:
             self._publish_counts()
             if expl is not None and not expl.minimal and clearance.message:
@@ -195,6 +232,7 @@ class Explainer(JsonNode):
             if now > self._reported[key]:  # counted through Diagnostics, under its lock
                 self.diag.count(key, now - self._reported[key])
                 self._reported[key] = now
+        self.diag.set_count("evicted", s.tracker.evicted + self._parked_evicted)
         self.diag.set("plan_id", s.plan_id or "")
         self.diag.set("known_changes", len(s.known))
         self.diag.set("scanned_steps", s.schedule.scanned)

@@ -31,6 +31,13 @@ class MockHuman(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("mock_human", **kwargs)
+        self._given_oracle = oracle
+        self.summaries: list[dict[str, Any]] = []
+        self._plans: dict[str, dict[str, Any]] = {}
+        self.worker: Worker | None = None
+
+    def configure(self) -> None:
+        """Read the parameters and the human model; open /human/feedback."""
         d = demo_dir()
         hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of this human's model")
         hp = self.param("human_problem", "", "PDDL problem of this human's model (empty: the robot's)")
@@ -41,46 +48,64 @@ class MockHuman(JsonNode):
         timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
         mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
         self.transcript = self.param("transcript", False, "print the person's view on stdout")
+        follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
+                            "run of the first plan seen; '*': any run")
         self.explanation_wait = self.param("explanation_wait_s", 10.0,
                                            "longest wait for a message another one overtook (e.g. the "
                                            "explanation the executor says was given for a step)")
         if mode not in MODES:
             raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
         human = api.load_pair(rd, rp, hd, hp or None)[1]
-        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode)
-        self.summaries: list[dict[str, Any]] = []
-        self._plans: dict[str, dict[str, Any]] = {}
+        self.observer = Observer(human, self._given_oracle or api.make_oracle(planner, timeout), mode, follow)
         self.pub_feedback = self.json_publisher("/human/feedback")
-        self.worker = Worker(self, "mock-human-worker")
+
+    def activate(self) -> None:
+        """Start watching: subscribe (the latched plan and explanations arrive now) and start the worker."""
+        if self.worker is not None:
+            return
+        worker = self.worker = Worker(self, "mock-human-worker")
         # /explanation first: when both are ready, an explanation is taken before the step it precedes.
-        self.json_subscription("/explanation", lambda p: self.worker.put("/explanation", self._explanation, p))
-        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+        self.json_subscription("/explanation", lambda p: worker.put("/explanation", self._explanation, p))
+        self.json_subscription("/plan", lambda p: worker.put("/plan", self._plan, p))
         self.json_subscription("/plan_step", self.on_step)
-        self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+        self.json_subscription("/human_model/update", lambda p: worker.put("/human_model/update", self._update, p))
 
     def close(self) -> None:
-        self.worker.stop()
+        if self.worker is not None:
+            self.worker.stop()
 
     def say(self, line: str) -> None:
         if self.transcript:
             print(line, flush=True)
 
     def on_step(self, payload: dict[str, Any]) -> None:
-        if payload["status"] != "PENDING":
+        if payload["status"] != "PENDING" and self.worker is not None:
             self.worker.put("/plan_step", self._step, payload)
 
     # -- worker jobs -----------------------------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
-        self.observer.offer(plan_id, prefix, steps)
-        self._plans[plan_id] = payload
+        try:
+            self.observer.offer(plan_id, prefix, steps)
+        finally:
+            self._count_evicted()
+        # Only what a transcript line needs, for the plans still offered.
+        self._plans = {k: v for k, v in self._plans.items() if k in self.observer.offered}
+        self._plans[plan_id] = {"cost": payload["cost"], "reason": payload.get("reason", "")}
+
+    def _count_evicted(self) -> None:
+        self.diag.set_count("evicted", self.observer.evicted)
 
     def _explanation(self, payload: dict[str, Any]) -> None:
         if messages.is_answer(payload):
             self.say(transcript.answer_line(payload["sentence"]))  # an answer to a "Why?": it teaches nothing new
             return
         changes = messages.changes_from_json(payload["changes"])
-        self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload)
+        note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
+        try:
+            self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, note)
+        finally:
+            self._count_evicted()
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.observer.learn(messages.changes_from_json(payload["changes"]))
@@ -93,7 +118,7 @@ class MockHuman(JsonNode):
     def _step(self, payload: dict[str, Any]) -> None:
         obs = self.observer
         plan_id, index, status = payload["plan_id"], payload["step"]["index"], payload["status"]
-        if not obs.is_stale(plan_id) and not obs.knows(plan_id):
+        if obs.follows(plan_id) and not obs.is_stale(plan_id) and not obs.knows(plan_id):
             self._await(lambda: obs.knows(plan_id), "/plan", PLAN_WAIT_S)  # the plan message may be overtaken
         was = obs.plan_id
         notes = obs.switch(plan_id)
@@ -102,8 +127,12 @@ class MockHuman(JsonNode):
         self._tell(notes)
         step = obs.step(index)
         if status == "EXECUTING":
-            if payload.get("explained") and not obs.has_received(plan_id, index):
-                self._await(lambda: obs.has_received(plan_id, index), "/explanation", self.explanation_wait)
+            obs.check_turn(plan_id, index)  # each step once, in order
+            # Wait for the explanation the step was cleared with (its changes, when the executor
+            # says them): another node's explanation for the step must not stand in for it.
+            said = messages.changes_from_json(payload.get("changes", []))
+            if payload.get("explained") and not obs.has_received(plan_id, index, said):
+                self._await(lambda: obs.has_received(plan_id, index, said), "/explanation", self.explanation_wait)
             self._tell(obs.due(plan_id, index))
             try:
                 verdict: bool | None = obs.judge(plan_id, index)
@@ -122,6 +151,7 @@ class MockHuman(JsonNode):
         elif status == "FAILED":
             self.say(transcript.failed_line(index, payload.get("message", "")))
         elif status == "SUCCEEDED" and step is None:
+            obs.check_end(plan_id)
             summary = obs.summary()
             self.summaries.append(summary)
             self.pub_feedback(summary)
@@ -130,17 +160,19 @@ class MockHuman(JsonNode):
 
     def _await(self, done: Callable[[], bool], topic: str, wait: float) -> None:
         """Run jobs of ``topic`` out of turn until ``done()`` (bounded); the others keep their order."""
+        worker = self.worker
+        assert worker is not None  # jobs run on it, so it exists
         deadline = time.monotonic() + wait
         held = []
         while not done() and time.monotonic() < deadline:
-            job = self.worker.get(timeout=max(0.0, deadline - time.monotonic()))
+            job = worker.get(timeout=max(0.0, deadline - time.monotonic()))
             if job is None:
                 break
             if job[0] == topic:
                 self.guard(job[0], job[1], *job[2])
             else:
                 held.append(job)
-        self.worker.hold(held)
+        worker.hold(held)
         if not done():
             self.get_logger().warning(f"waited {wait:g} s for a message on {topic} in vain")
 

@@ -24,6 +24,7 @@ from oeg_ros.core.pool import Pending, Pool
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.planners.pools import CLUSTER_HELP
 from oeg_ros.resources import ROVERS_ENV, rovers_dir
+from oeg_ros.tools.args import positive_float, positive_int
 
 # The authors' Java implementation (satisficing planner), best OEG variant,
 # seconds per problem on a 2-core machine like ours (issue 8): the yardstick
@@ -162,8 +163,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--strategies", default="oeg,oeg-minimal,mce")
     p.add_argument("--explicability", choices=MODES, default=MODES[0])
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
-    p.add_argument("--timeout", type=float, default=600.0, help="seconds per problem and strategy")
-    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--timeout", type=positive_float, default=600.0, help="seconds per problem and strategy")
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1)
     p.add_argument("--cluster", metavar="ADDRESS", default=None, help=CLUSTER_HELP)
     p.add_argument("--naive", action="store_true", help="also run the naive Algorithm 1 and print ratios")
     p.add_argument("--naive-problems", default=None, help="problems for the naive run (default: --problems)")
