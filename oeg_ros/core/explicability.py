@@ -3,12 +3,19 @@
 A step is explicable when it starts *some* optimal continuation of what the
 human has seen (tie-robust, the default), or, in the paper-faithful ``plan``
 mode, when the planner's own plan from there starts with it.
+
+For a plan that is not optimal in M^R (another executor's satisficing
+planner), a step is explicable when it wastes no more in the human's model
+than it does in the robot's own (its *regret*, SEMANTICS.md "Plans from other
+executors"); for an optimal plan every robot regret is 0 and this is the
+definition above.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from enum import Enum
 
 from oeg_ros.core.errors import PlanError
@@ -32,9 +39,17 @@ class Judge:
     """
 
     def __init__(
-        self, oracle: Oracle, plan: Sequence[Step], mode: Mode = Mode.TIE_ROBUST, naive: bool = False
+        self,
+        oracle: Oracle,
+        plan: Sequence[Step],
+        mode: Mode = Mode.TIE_ROBUST,
+        naive: bool = False,
+        robot: Model | None = None,
     ) -> None:
         self.oracle = oracle
+        # robot: M^R, whose own regret on each step the human may match. None
+        # means the plan is known optimal in M^R (every robot regret is 0).
+        self.regrets = Regrets(oracle, robot, plan) if robot is not None else None
         # naive: the definition read literally (two fresh h* per step, no
         # memo, no shortcuts) -- the baseline that `oeg bench --naive` measures.
         self.naive = naive
@@ -80,8 +95,10 @@ class Judge:
         if self.mode is Mode.PLAN:
             ret = self.oracle.returned_plan(model, states[k])
             return bool(ret.solvable and ret.plan and ret.plan[0] == step)
+        # The human may find a_k as wasteful as M^R does, no more (0 for an optimal plan).
+        slack = self.regret(k)
         lower = self._lower(model, states, k)
-        if not self.naive and self._refuted(model, states, k, lower):
+        if not self.naive and self._refuted(model, states, k, lower, slack):
             return False
         here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=lower)
         if not here.solvable:
@@ -90,8 +107,12 @@ class Judge:
         if here.plan and here.plan[0] == step and not self.naive:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
-        if not self.naive and ga.cost + self.oracle.bounds(model, states[k + 1])[0] > here.cost:
-            return False  # h*(s_k) is known now, and h*(s_k+1) is already too high
+        if not self.naive:
+            low_next, up_next = self.oracle.bounds(model, states[k + 1], hints=[self.plan[k + 1 :]])
+            if ga.cost + low_next > here.cost + slack:
+                return False  # h*(s_k) is known now, and h*(s_k+1) is already too high
+            if slack and ga.cost + up_next <= here.cost + slack:
+                return True  # a known plan from s_k+1 keeps the regret within the robot's
         # h*(s_k) <= c(a_k) + h*(s_k+1): a plan from s_k+1 that meets this
         # bound proves a_k explicable with no planner call. Candidates: the
         # robot's own rest, and the optimal plan just found with a step of
@@ -101,9 +122,13 @@ class Judge:
         same = [i for i, s in enumerate(here.plan) if self._same_effect(model, s, ga)]
         hints += [here.plan[:i] + here.plan[i + 1 :] for i in same]
         after = self.oracle.h(model, states[k + 1], hints=hints, lower=here.cost - ga.cost)
-        return after.solvable and after.cost is not None and ga.cost + after.cost == here.cost
+        return after.solvable and after.cost is not None and ga.cost + after.cost <= here.cost + slack
 
-    def _refuted(self, model: Model, states: list[State], k: int, lower: int) -> bool:
+    def regret(self, k: int) -> int:
+        """Return regret_{M^R}(k), the robot's own waste on step k (0 when the plan is optimal)."""
+        return 0 if self.regrets is None or k >= self.n else self.regrets.at(k)
+
+    def _refuted(self, model: Model, states: list[State], k: int, lower: int, slack: int = 0) -> bool:
         """Tell whether known bounds already prove c(a_k) + h*(s_k+1) > h*(s_k).
 
         A candidate change that does not touch why the human finds a_k
@@ -115,7 +140,7 @@ class Judge:
         if low_next == math.inf:
             return True
         _, up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower)
-        return model.ground(self.plan[k]).cost + low_next > up_here
+        return model.ground(self.plan[k]).cost + low_next > up_here + slack
 
     @staticmethod
     def _same_effect(model: Model, step: Step, ga: GroundAction) -> bool:
@@ -134,19 +159,94 @@ class Judge:
         return max(0, prev.cost - ga.cost)
 
     def plan_optimal(self, model: Model) -> bool:
-        """Tell whether the robot plan is valid and optimal in ``model`` (mode-aware)."""
+        """Tell whether the robot plan is valid and optimal in ``model`` (mode-aware).
+
+        For a plan that is not optimal in M^R: whether it is valid in
+        ``model`` and wastes no more there than in M^R, i.e.
+        cost_M(π) - h*_M(I) <= cost_R(π) - h*_R(I). Without cost differences
+        this is SEMANTICS.md's "h*_M(I) >= h*_{M^R}(I)"; written as a waste it
+        also stays today's test for an optimal plan when costs differ.
+        """
         v = validate(model, self.plan)
         if not v.valid:
             return False
         if self.mode is Mode.PLAN:
             ret = self.oracle.returned_plan(model, model.init)
             return ret.solvable and ret.plan == self.plan
+        waste = 0 if self.regrets is None else self.regrets.total
+        if not self.naive and waste:
+            low, _ = self.oracle.bounds(model, model.init, hints=[self.plan])
+            if v.cost - low <= waste:
+                return True  # even the lower bound on h*_M(I) keeps the waste within M^R's
         best = self.oracle.h(model, model.init, hints=[self.plan])
-        return best.solvable and best.cost == v.cost
+        return best.solvable and best.cost is not None and v.cost - best.cost <= waste
 
 
-def check_robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step]) -> int:
-    """Return the plan's cost; raise PlanError unless it is valid and optimal in M^R."""
+class Regrets:
+    """regret_{M^R}(t) along the robot's own states, computed only when a step asks for it.
+
+    The regrets telescope: they sum to cost(π) - h*_R(I). So when the plan is
+    optimal (the usual case) no state but I is ever solved, and once the
+    steps seen so far account for the whole gap every later regret is 0.
+    """
+
+    def __init__(self, oracle: Oracle, robot: Model, plan: Sequence[Step]) -> None:
+        self.oracle, self.robot, self.plan = oracle, robot, tuple(plan)
+        self._states: list[State] | None = None
+        self._h: dict[int, int] = {}
+        self._at: list[int] = []
+        self._total: int | None = None
+
+    @property
+    def total(self) -> int:
+        """cost(π) - h*_R(I), asked of the oracle the first time a step needs it."""
+        if self._total is None:
+            self._total = plan_quality(self.oracle, self.robot, self.plan).gap
+        return self._total
+
+    def _hstar(self, k: int) -> int:
+        if k not in self._h:
+            if self._states is None:
+                self._states = forced_states(self.robot, self.plan)
+            res = self.oracle.h(self.robot, self._states[k], hints=[self.plan[k:]])
+            if not res.solvable or res.cost is None:
+                raise PlanError(f"robot plan is invalid in M^R: no plan to the goal after step {k}")
+            self._h[k] = res.cost
+        return self._h[k]
+
+    def at(self, k: int) -> int:
+        while len(self._at) <= k:
+            t = len(self._at)
+            if sum(self._at) >= self.total:
+                self._at.append(0)
+                continue
+            cost = self.robot.ground(self.plan[t]).cost
+            self._at.append(cost + self._hstar(t + 1) - self._hstar(t))
+        return self._at[k]
+
+
+@dataclass(frozen=True)
+class Quality:
+    """How a valid robot plan compares with the optimum of M^R."""
+
+    cost: int
+    optimal_cost: int
+
+    @property
+    def gap(self) -> int:
+        return self.cost - self.optimal_cost
+
+    @property
+    def optimal(self) -> bool:
+        return self.gap == 0
+
+    def to_json(self) -> dict[str, object]:
+        return {"plan_cost": self.cost, "optimal_cost": self.optimal_cost, "optimal": self.optimal,
+                "cost_gap": self.gap}
+
+
+def plan_quality(oracle: Oracle, robot: Model, plan: Sequence[Step]) -> Quality:
+    """Return the plan's cost and M^R's optimum; raise PlanError unless the plan is valid in M^R."""
     v = validate(robot, plan)
     if v.failed_step is not None:
         missing = " ".join("(" + " ".join(a) + ")" for a in sorted(v.missing))
@@ -159,6 +259,15 @@ def check_robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step]) -> int:
     best = oracle.h(robot, robot.init, hints=[plan])
     if not best.solvable or best.cost is None:
         raise PlanError("robot model M^R has no plan")
-    if best.cost < v.cost:
-        raise PlanError(f"robot plan is not optimal in M^R: it costs {v.cost}, the optimal cost is {best.cost}")
-    return v.cost
+    return Quality(v.cost, best.cost)
+
+
+def check_robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step], allow_suboptimal: bool = False) -> int:
+    """Return the plan's cost; raise PlanError unless it is valid (and, unless allowed, optimal) in M^R."""
+    q = plan_quality(oracle, robot, plan)
+    if not q.optimal and not allow_suboptimal:
+        raise PlanError(
+            f"robot plan is not optimal in M^R: it costs {q.cost}, the optimal cost is {q.optimal_cost} "
+            "(--allow-suboptimal explains it anyway)"
+        )
+    return q.cost

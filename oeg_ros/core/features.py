@@ -13,7 +13,7 @@ from enum import Enum
 from typing import Any
 
 from oeg_ros.core.errors import MessageError, ModelError
-from oeg_ros.core.model import ActionSchema, Atom, Model, atom_text, parse_atom
+from oeg_ros.core.model import TIMES, ActionSchema, Atom, Model, atom_text, durative_action, parse_atom
 
 
 class Kind(str, Enum):
@@ -35,14 +35,20 @@ _FIELD = {
 }
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True)
 class Feature:
-    """One unit fact about a model; ``value`` is used only by ``cost``."""
+    """One unit fact about a model; ``value`` is used only by ``cost``.
+
+    ``time`` is the time specifier of a durative action's condition or
+    effect ("at start", "over all", "at end"); None for everything else. Two
+    features that differ only in it are different features.
+    """
 
     kind: Kind
     action: str | None
     atom: Atom | None
     value: int | None = None
+    time: str | None = None
 
     def atom_str(self) -> str | None:
         return None if self.atom is None else atom_text(self.atom)
@@ -64,6 +70,8 @@ class Change:
         }
         if self.feature.kind is Kind.COST:
             out["value"] = self.feature.value
+        if self.feature.time is not None:
+            out["time"] = self.feature.time
         return out
 
     @property
@@ -90,18 +98,25 @@ class Change:
                 raise ValueError(f"{kind.value} change needs an atom")
             if kind is Kind.COST and not isinstance(value, int):
                 raise ValueError("cost change needs an integer value")
+            time = data.get("time")
+            if time is not None and (kind not in _ACTION_KINDS or time not in TIMES):
+                raise ValueError(f"time must be one of {', '.join(TIMES)} on a condition or effect, not {time!r}")
         except (KeyError, ValueError, TypeError, AttributeError) as err:
             raise MessageError(f"malformed change {data!r}: {err}") from None
-        feat = Feature(kind, str(action).lower() if action else None, atom, value if kind is Kind.COST else None)
+        feat = Feature(kind, str(action).lower() if action else None, atom, value if kind is Kind.COST else None, time)
         return cls(feat, change)
 
 
 def gamma(model: Model) -> frozenset[Feature]:
     """Return Γ(M), the set of unit features of ``model``."""
     out: set[Feature] = set()
+    kind_of = {attr: kind for kind, attr in _FIELD.items()}
     for a in model.actions:
-        for kind, attr in _FIELD.items():
-            out.update(Feature(kind, a.name, at) for at in getattr(a, attr))
+        if a.timed is not None:
+            out.update(Feature(kind_of[f], a.name, at, time=t) for f, t, at in a.timed)
+        else:
+            for kind, attr in _FIELD.items():
+                out.update(Feature(kind, a.name, at) for at in getattr(a, attr))
         if model.has_costs:
             out.add(Feature(Kind.COST, a.name, None, a.cost))
     out.update(Feature(Kind.INIT, None, at) for at in model.init)
@@ -144,6 +159,13 @@ def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
                 continue
             assert f.atom is not None
             attr = _FIELD[f.kind]
+            if (f.time is None) != (a.timed is None):
+                what = "durative" if a.timed is not None else "instantaneous"
+                raise ModelError(f"change {ch.key} does not fit the {what} action {a.name}")
+            if a.timed is not None:
+                part = (attr, f.time, f.atom)
+                actions[a.name] = a.with_timed(a.timed | {part} if adding else a.timed - {part})
+                continue
             cur: frozenset[Atom] = getattr(a, attr)
             new = cur | {f.atom} if adding else cur - {f.atom}
             actions[a.name] = replace(a, **{attr: new})  # type: ignore[arg-type]
@@ -171,6 +193,11 @@ def is_vacuous(change: Change, robot: Model, human: Model) -> bool:
         return False
     ra: ActionSchema = robot.action_map[f.action]
     ha: ActionSchema = human.action_map[f.action]
+    if f.time is not None:
+        # Undone by an add at the same time; a start delete undone only at
+        # the end still matters to the over-all and at-end conditions.
+        assert ra.timed is not None and ha.timed is not None
+        return ("add", f.time, f.atom) in ra.timed and ("add", f.time, f.atom) in ha.timed
     return f.atom in ra.add and f.atom in ha.add
 
 
@@ -209,6 +236,15 @@ def check_pair(robot: Model, human: Model) -> tuple[Model, Model]:
             raise ModelError(
                 f"action {name} has different parameters: robot {_params(ra[name])}, human {_params(ha[name])}"
             )
+        r_act, h_act = robot.action_map[name], human.action_map[name]
+        if r_act.durative != h_act.durative:
+            raise ModelError(f"action {name} is durative in one model and instantaneous in the other")
+        if r_act.timed is not None and h_act.timed is not None:
+            # Every model between the two must have an exact instantaneous reading.
+            try:
+                durative_action(name, r_act.params, r_act.timed | h_act.timed)
+            except ModelError as err:
+                raise ModelError(f"{err} (in the union of the two models, which explanations move between)") from None
     if dict(robot.types) != dict(human.types):
         raise ModelError("robot and human models declare different types")
     preds = dict(robot.predicates)

@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
-from oeg_ros.core.errors import PlanError
+from oeg_ros.core.errors import ModelError, PlanError
 
 Atom = tuple[str, ...]
 State = frozenset[Atom]
@@ -34,9 +34,25 @@ def parse_atom(text: str) -> Atom:
     return tuple(p.lower() for p in parts)
 
 
+AT_START, OVER_ALL, AT_END = "at start", "over all", "at end"
+TIMES = (AT_START, OVER_ALL, AT_END)
+# (field, time, atom): one condition or effect of a durative action, field
+# being pre / neg_pre / add / delete as in ActionSchema.
+TimedPart = tuple[str, str, Atom]
+_TIMED_FIELDS = {"pre": TIMES, "neg_pre": TIMES, "add": (AT_START, AT_END), "delete": (AT_START, AT_END)}
+
+
 @dataclass(frozen=True)
 class ActionSchema:
-    """A lifted action: parameter names carry their ``?`` prefix."""
+    """A lifted action: parameter names carry their ``?`` prefix.
+
+    A durative action (``timed`` is not None) keeps its conditions and
+    effects by time specifier in ``timed``; ``pre``/``neg_pre``/``add``/
+    ``delete`` are then its instantaneous reading (SEMANTICS.md, "Temporal
+    domains"), which is all that planning and progression ever look at.
+    ``never``: an over-all or at-end condition contradicts the action's own
+    start effects, so it is applicable nowhere.
+    """
 
     name: str
     params: tuple[tuple[str, str], ...]  # (?name, type)
@@ -45,10 +61,80 @@ class ActionSchema:
     add: frozenset[Atom] = frozenset()
     delete: frozenset[Atom] = frozenset()
     cost: int = 1
+    timed: frozenset[TimedPart] | None = None
+    never: bool = False
 
     @property
     def signature(self) -> tuple[str, tuple[str, ...]]:
         return self.name, tuple(t for _, t in self.params)
+
+    @property
+    def durative(self) -> bool:
+        return self.timed is not None
+
+    def part(self, field_: str, time: str) -> frozenset[Atom]:
+        assert self.timed is not None
+        return frozenset(at for f, t, at in self.timed if f == field_ and t == time)
+
+    def with_timed(self, timed: Iterable[TimedPart]) -> ActionSchema:
+        """Return this durative action with other timed parts, its instantaneous reading recomputed."""
+        return durative_action(self.name, self.params, timed, self.cost)
+
+
+def durative_action(
+    name: str, params: tuple[tuple[str, str], ...], timed: Iterable[TimedPart], cost: int = 1
+) -> ActionSchema:
+    """Read a durative action as one instantaneous action in two phases (SEMANTICS.md).
+
+    Its at-start conditions hold in s; its at-start effects give s_mid; its
+    over-all and at-end conditions hold in s_mid; its at-end effects give
+    the next state. Written as one STRIPS action with the atoms as lifted
+    terms, which is exact unless two different atoms of one predicate could
+    name the same ground atom: such actions are rejected (ModelError).
+    """
+    parts = frozenset(timed)
+    for f, t, _ in parts:
+        if t not in _TIMED_FIELDS.get(f, ()):
+            raise ModelError(f"durative action {name}: no {f} at {t!r}")
+    a = ActionSchema(name, params, timed=parts)
+    pre_s, pre_a, pre_e = (a.part("pre", t) for t in TIMES)
+    neg_s, neg_a, neg_e = (a.part("neg_pre", t) for t in TIMES)
+    add_s, add_e = a.part("add", AT_START), a.part("add", AT_END)
+    del_s, del_e = a.part("delete", AT_START), a.part("delete", AT_END)
+    later_pre, later_neg = pre_a | pre_e, neg_a | neg_e
+    _check_coincidence(name, later_pre | later_neg, add_s | del_s)
+    _check_coincidence(name, add_s, del_e)
+    gone = del_s - add_s  # false in s_mid whatever s was
+    never = bool(later_pre & gone) or bool(later_neg & add_s)
+    return ActionSchema(
+        name,
+        params,
+        pre=pre_s | (later_pre - add_s),
+        neg_pre=neg_s | (later_neg - gone),
+        # Atoms set at start and not undone at end, plus the end effects:
+        # with deletes applied first, this is s_mid's update followed by the end's.
+        add=(add_s - del_e) | add_e,
+        delete=del_s | del_e,
+        cost=cost,
+        timed=parts,
+        never=never,
+    )
+
+
+def _check_coincidence(name: str, first: frozenset[Atom], second: frozenset[Atom]) -> None:
+    for x in first:
+        for y in second:
+            if x != y and _may_coincide(x, y):
+                raise ModelError(
+                    f"durative action {name}: {atom_text(x)} and {atom_text(y)} may name the same fact "
+                    "for some arguments; such actions are not supported"
+                )
+
+
+def _may_coincide(x: Atom, y: Atom) -> bool:
+    if x[0] != y[0] or len(x) != len(y):
+        return False
+    return all(a == b or a.startswith("?") or b.startswith("?") for a, b in zip(x[1:], y[1:]))
 
 
 @dataclass(frozen=True)
@@ -73,8 +159,10 @@ class GroundAction:
     delete: frozenset[Atom]
     cost: int
 
+    never: bool = False
+
     def applicable(self, state: State) -> bool:
-        return self.pre <= state and not (self.neg_pre & state)
+        return not self.never and self.pre <= state and not (self.neg_pre & state)
 
     def apply(self, state: State) -> State:
         # PDDL semantics: deletes first, then adds.
@@ -131,7 +219,9 @@ def _ground(model: Model, step: Step) -> GroundAction:
     def sub(atoms: frozenset[Atom]) -> frozenset[Atom]:
         return frozenset((at[0], *(binding.get(x, x) for x in at[1:])) for at in atoms)
 
-    return GroundAction(sub(schema.pre), sub(schema.neg_pre), sub(schema.add), sub(schema.delete), schema.cost)
+    return GroundAction(
+        sub(schema.pre), sub(schema.neg_pre), sub(schema.add), sub(schema.delete), schema.cost, schema.never
+    )
 
 
 def forced_states(model: Model, plan: Sequence[Step]) -> list[State]:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from oeg_ros.core.errors import ModelError
 from oeg_ros.core.features import Change, Kind
-from oeg_ros.core.model import Atom, Model, Step
+from oeg_ros.core.model import AT_END, AT_START, OVER_ALL, Atom, Model, Step
 
 _SLOT = re.compile(r"\{(\?[\w-]+|\d+)\}")
 
@@ -141,11 +141,18 @@ class Narrator:
             return f"to {act} costs {f.value}" if adding else f"to {act} does not cost {f.value}"
         assert f.atom is not None
         stmt = self.statement(f.atom, f.action, step)
+        # A durative action's condition says when it must hold: at the start
+        # ("when"), throughout ("while"), or for the action to end.
+        when = "while" if f.time == OVER_ALL else "when"
+        can = f"complete {'this' if own else act}" if f.time == AT_END else act
         if f.kind is Kind.PRECONDITION:
-            return f"I can only {act} when {stmt}" if adding else f"I can {act} even when it is not true that {stmt}"
+            return f"I can only {can} {when} {stmt}" if adding else f"I can {can} even {when} it is not true that {stmt}"
         if f.kind is Kind.NEGATIVE_PRECONDITION:
-            return f"I can only {act} when it is not true that {stmt}" if adding else f"I can {act} even when {stmt}"
-        done = "after this" if own else f"after I {act}"
+            return f"I can only {can} {when} it is not true that {stmt}" if adding else f"I can {can} even {when} {stmt}"
+        if f.time == AT_START:
+            done = "as soon as I start this" if own else f"as soon as I start to {act}"
+        else:
+            done = "after this" if own else f"after I {act}"
         if f.kind is Kind.ADD_EFFECT:
             return f"{done}, {stmt}" if adding else f"{done}, it is not necessarily true that {stmt}"
         if f.kind is Kind.DELETE_EFFECT:

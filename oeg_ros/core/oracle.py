@@ -85,6 +85,8 @@ def relaxes(m0: Model, m: Model) -> bool:
     if not m0.goal <= m.goal:
         return False
     for a0, a in zip(m0.actions, m.actions):
+        if a0.never and not a.never:
+            return False
         if not (a0.pre <= a.pre and a0.add >= a.add and a0.cost <= a.cost):
             return False
         if not (a0.delete - a0.add) <= (a.delete - a.add):

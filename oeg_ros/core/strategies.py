@@ -68,7 +68,10 @@ class Reconciler:
         self.plan = tuple(plan)
         self.oracle = oracle
         self.mode = Mode(mode)
-        self.judge = Judge(oracle, self.plan, self.mode, naive=naive)
+        # With M^R the judge allows each step the robot's own regret, so a plan
+        # that is not optimal in M^R is explained per SEMANTICS.md (for an
+        # optimal one this costs the one h*_R(I) that checking it did already).
+        self.judge = Judge(oracle, self.plan, self.mode, naive=naive, robot=robot)
         self.delta = delta(robot, human)
         # Vacuous differences change no transition: never candidates, never
         # explained. ``naive`` (the benchmark's baseline) keeps them all.

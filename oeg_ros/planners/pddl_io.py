@@ -7,6 +7,7 @@ Models are converted at the border into the frozen structures of
 from __future__ import annotations
 
 import os
+import re
 import threading
 import time
 from collections.abc import Callable
@@ -14,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from oeg_ros.core.errors import ModelError, UsageError
-from oeg_ros.core.model import ActionSchema, Atom, Model, State, Step
+from oeg_ros.core.model import AT_END, AT_START, OVER_ALL, ActionSchema, Atom, Model, State, Step, durative_action
 from oeg_ros.core.oracle import PlanResult, Status
 
 ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
@@ -46,19 +47,41 @@ def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) 
     for path, what in ((dpath, "domain"), (ppath, "problem")):
         if not path.is_file():
             raise ModelError(f"{what} file not found", context=str(path))
-    reader = PDDLReader()
+    domain_text, problem_text = _read_text(dpath), _read_text(ppath)
+    _reject_unsupported(domain_text, dpath)
     try:
-        reader.parse_problem(str(dpath), None)
+        PDDLReader().parse_problem_string(domain_text, None)
     except Exception as err:  # noqa: BLE001 - the reader raises many kinds
         raise ModelError(f"cannot parse PDDL domain: {_one_line(err)}", context=str(dpath)) from err
     try:
-        up_problem = PDDLReader().parse_problem(str(dpath), str(ppath))
+        up_problem = PDDLReader().parse_problem_string(domain_text, problem_text)
     except Exception as err:  # noqa: BLE001
         raise ModelError(f"cannot parse PDDL problem: {_one_line(err)}", context=str(ppath)) from err
     try:
         return _from_up(up_problem, source=f"{dpath} + {ppath}")
     except ModelError as err:
         raise err.with_context(f"{dpath} + {ppath}") from None
+
+
+# PlanSys2's domains declare an empty ``(:functions )`` section, which the UP
+# reader rejects; an empty section declares nothing, so it is dropped.
+_EMPTY_FUNCTIONS = re.compile(r"\(\s*:functions(?:\s|;[^\n]*(?:\n|$))*\)", re.IGNORECASE)
+_DERIVED = re.compile(r"\(\s*:derived\b", re.IGNORECASE)
+
+
+def _read_text(path: Path) -> str:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ModelError(f"cannot read PDDL file: {_one_line(err)}", context=str(path)) from None
+    return _EMPTY_FUNCTIONS.sub(" ", text)
+
+
+def _reject_unsupported(domain_text: str, path: Path) -> None:
+    """Name constructs the reading of SEMANTICS.md does not cover before the parser gets them."""
+    body = "\n".join(line.split(";", 1)[0] for line in domain_text.splitlines())
+    if _DERIVED.search(body):
+        raise ModelError("derived predicates (:derived) are not supported", context=str(path))
 
 
 def _one_line(err: BaseException) -> str:
@@ -108,8 +131,12 @@ def _from_up(p: Any, source: str) -> Model:
     for a in p.actions:
         name = a.name.lower()
         where = f"action {name}"
+        params = tuple(("?" + par.name.lower(), par.type.name.lower()) for par in a.parameters)
+        if hasattr(a, "duration"):
+            actions.append(durative_action(name, params, _timed_parts(a, where), costs.get(name, 1)))
+            continue
         if not hasattr(a, "effects") or not hasattr(a, "preconditions"):
-            raise ModelError(f"{where}: only instantaneous actions are supported")
+            raise ModelError(f"{where}: only instantaneous and durative actions are supported")
         pre: set[Atom] = set()
         neg: set[Atom] = set()
         for cond in (c for top in a.preconditions for c in _conjuncts(top)):
@@ -126,13 +153,13 @@ def _from_up(p: Any, source: str) -> Model:
                 raise ModelError(f"{where}: conditional, universal or numeric effects are not supported")
             target = add if eff.value.is_true() else dele
             target.add(_atom(eff.fluent, where))
-        params = tuple(("?" + par.name.lower(), par.type.name.lower()) for par in a.parameters)
         actions.append(
             ActionSchema(
                 name, params, frozenset(pre), frozenset(neg), frozenset(add), frozenset(dele), costs.get(name, 1)
             )
         )
     init = set()
+    # Durations are read and ignored (SEMANTICS.md); they are not fluents.
     for fexp, val in p.explicit_initial_values.items():
         if val.is_true():
             init.add(_atom(fexp, "init"))
@@ -157,6 +184,46 @@ def _from_up(p: Any, source: str) -> Model:
         has_costs=has_costs,
         source=source,
     )
+
+
+def _interval_time(interval: Any, where: str) -> str:
+    lo, hi = interval.lower, interval.upper
+    if lo.delay != 0 or hi.delay != 0:
+        raise ModelError(f"{where}: timed conditions with a delay are not supported")
+    if lo.is_from_start() and hi.is_from_start():
+        return AT_START
+    if lo.is_from_end() and hi.is_from_end():
+        return AT_END
+    if lo.is_from_start() and hi.is_from_end():
+        return OVER_ALL
+    raise ModelError(f"{where}: unsupported condition interval {interval}")
+
+
+def _timed_parts(a: Any, where: str) -> list[tuple[str, str, Atom]]:
+    """Return a durative action's (field, time, atom) parts; its duration is ignored."""
+    parts: list[tuple[str, str, Atom]] = []
+    for interval, conds in a.conditions.items():
+        time_ = _interval_time(interval, where)
+        for cond in (c for top in conds for c in _conjuncts(top)):
+            if cond.is_true():
+                continue
+            if cond.is_not():
+                parts.append(("neg_pre", time_, _atom(cond.arg(0), f"{where} ({time_})")))
+            else:
+                parts.append(("pre", time_, _atom(cond, f"{where} ({time_})")))
+    for timing, effects in a.effects.items():
+        if timing.delay != 0 or not (timing.is_from_start() or timing.is_from_end()):
+            raise ModelError(f"{where}: effects at {timing} are not supported (only at start, at end)")
+        time_ = AT_START if timing.is_from_start() else AT_END
+        for eff in effects:
+            if eff.is_conditional() or eff.is_forall() or not eff.is_assignment():
+                raise ModelError(f"{where}: conditional, universal or numeric effects are not supported")
+            if not eff.fluent.type.is_bool_type():
+                raise ModelError(f"{where}: numeric effects are not supported")
+            parts.append(("add" if eff.value.is_true() else "delete", time_, _atom(eff.fluent, f"{where} ({time_})")))
+    if getattr(a, "simulated_effects", None):
+        raise ModelError(f"{where}: simulated effects are not supported")
+    return parts
 
 
 class UPBackend:
@@ -320,6 +387,9 @@ def to_up_problem(model: Model, state: State, env: Any) -> Any:
 
     up_actions = {}
     for a in model.actions:
+        if a.never:
+            continue  # a durative action whose own start effects rule out its later conditions
+        # A durative action goes to the planner as its instantaneous reading.
         act = InstantaneousAction(a.name, _env=env, **{p[1:]: utype(t) for p, t in a.params})
 
         def scope(x: str, act: Any = act) -> Any:
@@ -347,7 +417,7 @@ def to_up_problem(model: Model, state: State, env: Any) -> Any:
         prob.add_goal(ground_exp(at, obj))
     if model.has_costs:
         prob.add_quality_metric(
-            MinimizeActionCosts({up_actions[a.name]: em.Int(a.cost) for a in model.actions}, environment=env)
+            MinimizeActionCosts({act: em.Int(model.action(n).cost) for n, act in up_actions.items()}, environment=env)
         )
     else:
         prob.add_quality_metric(MinimizeSequentialPlanLength(environment=env))
