@@ -163,6 +163,7 @@ def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
                 what = "durative" if a.timed is not None else "instantaneous"
                 raise ModelError(f"change {ch.key} does not fit the {what} action {a.name}")
             if a.timed is not None:
+                assert f.time is not None
                 part = (attr, f.time, f.atom)
                 actions[a.name] = a.with_timed(a.timed | {part} if adding else a.timed - {part})
                 continue

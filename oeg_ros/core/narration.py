@@ -146,9 +146,11 @@ class Narrator:
         when = "while" if f.time == OVER_ALL else "when"
         can = f"complete {'this' if own else act}" if f.time == AT_END else act
         if f.kind is Kind.PRECONDITION:
-            return f"I can only {can} {when} {stmt}" if adding else f"I can {can} even {when} it is not true that {stmt}"
+            not_stmt = f"it is not true that {stmt}"
+            return f"I can only {can} {when} {stmt}" if adding else f"I can {can} even {when} {not_stmt}"
         if f.kind is Kind.NEGATIVE_PRECONDITION:
-            return f"I can only {can} {when} it is not true that {stmt}" if adding else f"I can {can} even {when} {stmt}"
+            not_stmt = f"it is not true that {stmt}"
+            return f"I can only {can} {when} {not_stmt}" if adding else f"I can {can} even {when} {stmt}"
         if f.time == AT_START:
             done = "as soon as I start this" if own else f"as soon as I start to {act}"
         else:
