@@ -12,8 +12,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from oeg_ros.core.errors import ModelError, PlanError, PlannerError
-from oeg_ros.core.explicability import Mode, check_robot_plan
+from oeg_ros.core.errors import ModelError, PlanError, PlannerError, UsageError
+from oeg_ros.core.explicability import Mode, Quality, check_robot_plan, plan_quality
 from oeg_ros.core.features import check_pair
 from oeg_ros.core.model import Model, Step, check_steps
 from oeg_ros.core.narration import Narrator, Phrases
@@ -61,11 +61,13 @@ def make_oracle(
     )
 
 
-def robot_plan(oracle: Oracle, robot: Model, plan: Sequence[Step] | None) -> tuple[tuple[Step, ...], int]:
-    """Return (π*, cost): the given plan checked valid and optimal in M^R, or a fresh optimal plan."""
+def robot_plan(
+    oracle: Oracle, robot: Model, plan: Sequence[Step] | None, allow_suboptimal: bool = False
+) -> tuple[tuple[Step, ...], int]:
+    """Return (π*, cost): the given plan checked valid (and optimal, unless allowed) in M^R, or a fresh optimal plan."""
     if plan is not None:
         check_steps(robot, plan)
-        return tuple(plan), check_robot_plan(oracle, robot, plan)
+        return tuple(plan), check_robot_plan(oracle, robot, plan, allow_suboptimal)
     # The planner's own plan, from the deterministic configuration: the same
     # input gives the same robot plan (and so the same story) every run.
     res = oracle.returned_plan(robot, robot.init)
@@ -81,9 +83,14 @@ class Run:
     result: Result
     wall_s: float
     oracle: Oracle
+    quality: Quality | None = None  # set when a plan that need not be optimal was given
 
     def to_json(self, narrator: Narrator) -> dict[str, Any]:
-        return result_json(self.result, narrator, self.oracle, self.wall_s)
+        data = result_json(self.result, narrator, self.oracle, self.wall_s)
+        if self.quality is not None:
+            data["optimal_cost"] = self.quality.optimal_cost
+            data["cost_gap"] = self.quality.gap
+        return data
 
 
 def explain(
@@ -94,10 +101,19 @@ def explain(
     plan: Sequence[Step] | None = None,
     mode: Mode | str = Mode.TIE_ROBUST,
     progress: Callable[[str], None] | None = None,
+    allow_suboptimal: bool = False,
 ) -> Run:
-    """Run ``strategy`` for the robot plan (computed when not given)."""
+    """Run ``strategy`` for the robot plan (computed when not given).
+
+    ``allow_suboptimal``: a given plan only has to be valid in M^R; it is
+    explained with the regret definition of SEMANTICS.md.
+    """
     start = time.monotonic()
-    steps, cost = robot_plan(oracle, robot, plan)
+    if allow_suboptimal and Mode(mode) is Mode.PLAN:
+        raise UsageError("--allow-suboptimal needs explicability tie-robust: mode 'plan' compares with the "
+                         "planner's own (optimal) plan")
+    steps, cost = robot_plan(oracle, robot, plan, allow_suboptimal)
+    quality = plan_quality(oracle, robot, steps) if allow_suboptimal else None
     if Mode(mode) is Mode.PLAN:
         own = oracle.returned_plan(robot, robot.init)
         if own.plan != steps:
@@ -110,7 +126,7 @@ def explain(
         result = rec.run(strategy, cost)
     except PlannerError as err:
         raise err.with_context(f"strategy {strategy}") from None
-    return Run(result, time.monotonic() - start, oracle)
+    return Run(result, time.monotonic() - start, oracle, quality)
 
 
 def result_json(result: Result, narrator: Narrator, oracle: Oracle, wall_s: float) -> dict[str, Any]:
@@ -140,8 +156,10 @@ def result_json(result: Result, narrator: Narrator, oracle: Oracle, wall_s: floa
 
 def transcript(data: dict[str, Any]) -> str:
     """Render the JSON result as a transcript a person can read."""
+    gap = data.get("cost_gap")
+    quality = f", {gap} above the optimum {data['optimal_cost']}" if gap else ""
     lines = [f"strategy: {data['strategy']} ({data.get('explicability', 'tie-robust')})",
-             f"robot plan ({len(data['plan'])} steps, cost {data['plan_cost']}):"]
+             f"robot plan ({len(data['plan'])} steps, cost {data['plan_cost']}{quality}):"]
     by_step = {e["step"]: e for e in data["explanations"]}
     for st in data["plan"]:
         e = by_step.get(st["index"])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import math
 import os
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -203,6 +204,11 @@ SCENARIOS: dict[str, tuple[str, str, str, str, str | None]] = {
     "end-goal": (CORRIDOR, corridor_problem(), CORRIDOR, corridor_problem(goal="(at c) (flag)"), None),
     # Costs: the human thinks walking costs 2 and flying needs no wings.
     "travel": (TRAVEL_ROBOT, TRAVEL_PROBLEM, TRAVEL_HUMAN, TRAVEL_PROBLEM, None),
+    # A plan that is not optimal in M^R (a -> d -> e -> c costs 3, via b 2);
+    # the human does not know (link b c) and believes in a direct (link a c).
+    "detour": (CORRIDOR, corridor_problem(), CORRIDOR,
+               corridor_problem("(link a b) (link a d) (link d e) (link e c) (link a c)"),
+               "(move a d)\n(move d e)\n(move e c)\n"),
 }
 
 
@@ -308,26 +314,50 @@ def reference_backend(model: Model, state: State, timeout: float = 0.0) -> PlanR
     return PlanResult(Status.UNSOLVABLE)
 
 
-def explicable_by_definition(model: Model, plan: Sequence[Step], t: int) -> bool:
-    """SEMANTICS.md read literally, with the reference search and nothing of the Judge.
-
-    s_0 = I; s_j = a_j's effects applied to s_{j-1} (no precondition check);
-    a_t (0-based here) is explicable iff its preconditions hold in s_t,
-    h*(s_t) < ∞ and c(a_t) + h*(s_{t+1}) = h*(s_t); the end (t = n) iff s_n ⊇ G.
-    """
+def _forced(model: Model, plan: Sequence[Step]) -> list[State]:
     states = [model.init]
     for step in plan:
         a = model.action_map[step.action]
         b = {p: x for (p, _), x in zip(a.params, step.args)}
         states.append((states[-1] - _bind(a.delete, b)) | _bind(a.add, b))
-    if t == len(plan):
-        return model.goal <= states[t]
+    return states
+
+
+def regret_by_definition(model: Model, plan: Sequence[Step], t: int) -> float:
+    """regret_M(t) = c(a_t) + h*(s_t+1) - h*(s_t) with the reference search (SEMANTICS.md, 0-based t).
+
+    ∞ when a_t is not applicable in s_t, or when h*(s_t+1) = ∞ but h*(s_t) < ∞.
+    """
+    states = _forced(model, plan)
     a = model.action_map[plan[t].action]
     b = {p: x for (p, _), x in zip(a.params, plan[t].args)}
-    if not (_bind(a.pre, b) <= states[t]) or (_bind(a.neg_pre, b) & states[t]):
-        return False
+    if a.never or not (_bind(a.pre, b) <= states[t]) or (_bind(a.neg_pre, b) & states[t]):
+        return math.inf
     here, after = reference_backend(model, states[t]), reference_backend(model, states[t + 1])
-    return here.cost is not None and after.cost is not None and a.cost + after.cost == here.cost
+    h0 = math.inf if here.cost is None else here.cost
+    h1 = math.inf if after.cost is None else after.cost
+    if h1 == math.inf:
+        return math.inf  # (both ∞: no continuation at all; never explicable)
+    return a.cost + h1 - h0
+
+
+def explicable_by_definition(model: Model, plan: Sequence[Step], t: int, robot: Model | None = None) -> bool:
+    """SEMANTICS.md read literally, with the reference search and nothing of the Judge.
+
+    s_0 = I; s_j = a_j's effects applied to s_{j-1} (no precondition check);
+    a_t (0-based here) is explicable iff its preconditions hold in s_t,
+    h*(s_t) < ∞ and c(a_t) + h*(s_{t+1}) = h*(s_t); the end (t = n) iff s_n ⊇ G.
+    With ``robot`` (a plan that need not be optimal there): iff h*(s_t) < ∞
+    and regret_M(t) <= regret_{M^R}(t) along the robot's own states.
+    """
+    states = _forced(model, plan)
+    if t == len(plan):
+        return model.goal <= states[t]
+    allowed = 0.0 if robot is None else regret_by_definition(robot, plan, t)
+    here = reference_backend(model, states[t])
+    if here.cost is None:
+        return False
+    return regret_by_definition(model, plan, t) <= allowed
 
 
 class RecordingBackend:
@@ -473,7 +503,7 @@ def check_online(robot: Model, human: Model, plan: Sequence[Step], parts: Parts,
                  oracle: Oracle | None = None, brute: bool = True, mode: Mode = Mode.TIE_ROBUST) -> None:
     """Necessary, sufficient (every step and the end), and for ``brute`` monotonicity and minimality."""
     n = len(plan)
-    judge = Judge(oracle or checking_oracle(), plan, mode)
+    judge = Judge(oracle or checking_oracle(), plan, mode, robot=robot)
     steps = [t for t, _ in parts]
     assert steps == sorted(set(steps)), f"sub-explanations not in strictly increasing step order: {steps}"
     assert all(0 <= t <= n for t in steps), steps
@@ -523,7 +553,7 @@ def check_up_front(robot: Model, human: Model, plan: Sequence[Step], parts: Part
     check_changes(robot, human, parts)
     assert len(parts) <= 1 and all(t == 0 for t, _ in parts), f"{strategy} is given once, before step 1"
     e = frozenset(c for _, cs in parts for c in cs)
-    judge = Judge(oracle or checking_oracle(), plan, mode)
+    judge = Judge(oracle or checking_oracle(), plan, mode, robot=robot)
     d = frozenset(delta(robot, human))
 
     def good(sub: frozenset[Change]) -> bool:

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from oeg_ros.protocol import messages
 from oeg_ros.core.features import Change
 from oeg_ros.core.model import Step
+from oeg_ros.protocol import messages
 from oeg_ros.protocol.session import Clearance, Explanation
 
 ROOT = Path(__file__).resolve().parent.parent

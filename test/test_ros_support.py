@@ -12,9 +12,9 @@ from typing import Any
 
 from conftest import reference_backend
 
-from oeg_ros.protocol import messages
 from oeg_ros.core.model import Model, State
 from oeg_ros.core.oracle import PlanResult, Status
+from oeg_ros.protocol import messages
 
 # A rover that must calibrate before imaging and send from its base. The
 # human believes neither: calibrating (step 0) and driving back (step 3)

@@ -48,7 +48,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
     phrases = api.load_phrases(args.phrases)
     oracle = api.make_oracle(args.planner, args.timeout, args.jobs)
     say(f"explaining with {args.strategy} ({args.explicability}), planner {args.planner}")
-    run = api.explain(robot, human, args.strategy, oracle, plan, args.explicability, progress=say)
+    run = api.explain(robot, human, args.strategy, oracle, plan, args.explicability, progress=say,
+                      allow_suboptimal=args.allow_suboptimal)
     data = run.to_json(Narrator(robot, phrases))
     if args.explicability == "plan":
         data["planner"] = oracle.backend.version() if hasattr(oracle.backend, "version") else args.planner
@@ -97,6 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--plan", help="robot plan (IPC format); default: an optimal plan of M^R")
     ex.add_argument("--strategy", choices=STRATEGIES, default="oeg")
     ex.add_argument("--explicability", choices=MODES, default=MODES[0])
+    ex.add_argument("--allow-suboptimal", action="store_true",
+                    help="accept a --plan that is valid but not optimal in M^R; the robot's own waste is "
+                         "not explained (regret, SEMANTICS.md)")
     ex.add_argument("--phrases", help="YAML narration phrases")
     ex.add_argument("--json", action="store_true", help="print exactly one JSON object")
     ex.add_argument("--quiet", action="store_true", help="no progress on stderr")
