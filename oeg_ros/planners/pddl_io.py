@@ -114,7 +114,9 @@ def _from_up(p: Any, source: str) -> Model:
     preds = []
     for f in p.fluents:
         if not f.type.is_bool_type():
-            raise ModelError(f"numeric fluent {f.name} is not supported (only :action-costs)")
+            raise ModelError(
+                f"numeric fluent {f.name} is not supported (only :action-costs' total-cost and durations)"
+            )
         preds.append((f.name.lower(), tuple(par.type.name.lower() for par in f.signature)))
     costs: dict[str, int] = {}
     has_costs = False
@@ -149,8 +151,7 @@ def _from_up(p: Any, source: str) -> Model:
         add: set[Atom] = set()
         dele: set[Atom] = set()
         for eff in a.effects:
-            if eff.is_conditional() or eff.is_forall() or not eff.is_assignment():
-                raise ModelError(f"{where}: conditional, universal or numeric effects are not supported")
+            _check_effect(eff, where)
             target = add if eff.value.is_true() else dele
             target.add(_atom(eff.fluent, where))
         actions.append(
@@ -186,6 +187,15 @@ def _from_up(p: Any, source: str) -> Model:
     )
 
 
+def _check_effect(eff: Any, where: str) -> None:
+    if eff.is_conditional():
+        raise ModelError(f"{where}: conditional effects (when) are not supported")
+    if eff.is_forall():
+        raise ModelError(f"{where}: universal effects (forall) are not supported")
+    if not eff.is_assignment() or not eff.fluent.type.is_bool_type():
+        raise ModelError(f"{where}: numeric effects are not supported")
+
+
 def _interval_time(interval: Any, where: str) -> str:
     lo, hi = interval.lower, interval.upper
     if lo.delay != 0 or hi.delay != 0:
@@ -216,10 +226,7 @@ def _timed_parts(a: Any, where: str) -> list[tuple[str, str, Atom]]:
             raise ModelError(f"{where}: effects at {timing} are not supported (only at start, at end)")
         time_ = AT_START if timing.is_from_start() else AT_END
         for eff in effects:
-            if eff.is_conditional() or eff.is_forall() or not eff.is_assignment():
-                raise ModelError(f"{where}: conditional, universal or numeric effects are not supported")
-            if not eff.fluent.type.is_bool_type():
-                raise ModelError(f"{where}: numeric effects are not supported")
+            _check_effect(eff, f"{where} ({time_})")
             parts.append(("add" if eff.value.is_true() else "delete", time_, _atom(eff.fluent, f"{where} ({time_})")))
     if getattr(a, "simulated_effects", None):
         raise ModelError(f"{where}: simulated effects are not supported")

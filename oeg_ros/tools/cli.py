@@ -69,7 +69,8 @@ def cmd_features(args: argparse.Namespace) -> int:
         for c in changes:
             j = c.to_json()
             tag = "  (vacuous: never needed)" if is_vacuous(c, robot, human) else ""
-            print(f"{j['change']:>6} {j['kind']:<22} {j['action'] or '-':<24} {j['atom'] or j.get('value')}{tag}")
+            when = f" [{j['time']}]" if "time" in j else ""
+            print(f"{j['change']:>6} {j['kind']:<22} {j['action'] or '-':<24} {j['atom'] or j.get('value')}{when}{tag}")
         print(f"{len(changes)} differences")
     return Exit.OK
 

@@ -1,0 +1,15 @@
+; The problem plansys2_simple_example/launch/commands sets up (see SOURCE.md).
+(define (problem simple_1) (:domain simple)
+(:objects
+  leia - robot
+  entrance kitchen bedroom dinning bathroom chargingroom - room)
+(:init
+  (connected entrance dinning) (connected dinning entrance)
+  (connected dinning kitchen) (connected kitchen dinning)
+  (connected dinning bedroom) (connected bedroom dinning)
+  (connected bathroom bedroom) (connected bedroom bathroom)
+  (connected chargingroom kitchen) (connected kitchen chargingroom)
+  (charging_point_at chargingroom)
+  (battery_low leia)
+  (robot_at leia entrance))
+(:goal (and (robot_at leia bathroom))))
