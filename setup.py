@@ -31,6 +31,8 @@ setup(
             "rover_executor = oeg_ros.ros.executor:main",
             "explainer = oeg_ros.ros.explainer:main",
             "mock_human = oeg_ros.ros.mock_human:main",
+            "plansys2_bridge = oeg_ros.ros.plansys2_bridge:main",
+            "plansys2_executor_sim = oeg_ros.ros.plansys2_executor:main",
         ],
     },
 )

@@ -27,14 +27,20 @@ class Tally:
     steps: int = 0
     explanations: int = 0
     plans: int = 0
+    late: int = 0  # explanations that arrived after their step had started
     surprised_at: list[dict[str, Any]] = field(default_factory=list)
 
 
 class Observer:
     """The human model plus what it was told; judges each step as it is executed."""
 
-    def __init__(self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST) -> None:
+    def __init__(
+        self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST, robot: Model | None = None
+    ) -> None:
         self.human, self.oracle, self.mode = human, oracle, Mode(mode)
+        # M^R, for its regrets: a plan that is not optimal there (another executor's) is
+        # judged per SEMANTICS.md; without it every plan is taken to be optimal in M^R.
+        self.robot = robot
         self.changes: set[Change] = set()  # everything it knows now
         self.told: set[Change] = set()  # what explanations told it
         self.model = human
@@ -85,7 +91,7 @@ class Observer:
             del self.offered[old]
         self.prefix, self.steps = self.offered.pop(plan_id)
         self.plan_id = plan_id
-        self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode)
+        self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode, robot=self.robot)
         self.tally.plans += 1
         return self._take(lambda key: key[0] != plan_id)
 
@@ -93,8 +99,10 @@ class Observer:
         if plan_id != self.plan_id:
             raise StaleMessage(f"message for plan {plan_id}, not the current plan {self.plan_id}")
 
-    def receive(self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None) -> None:
-        """Hold one explanation until its step comes (see :meth:`due`)."""
+    def receive(
+        self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None, late: bool = False
+    ) -> None:
+        """Hold one explanation until its step comes (see :meth:`due`); ``late``: sent after its step started."""
         key = (plan_id, index)
         if self.is_stale(plan_id):
             raise StaleMessage(f"explanation for the old plan {plan_id}")
@@ -105,6 +113,7 @@ class Observer:
         except ModelError as err:
             raise MessageError(f"explanation cannot apply to the human model: {err}") from None
         self.held[key] = (tuple(changes), note)
+        self.tally.late += int(late)
 
     def due(self, plan_id: str, index: int) -> list[Any]:
         """Apply the held explanations of this plan up to step ``index``; return their notes in order.
@@ -172,13 +181,15 @@ class Observer:
             "surprises": len(t.surprised_at),
             "surprised_at": [{k: v for k, v in s.items() if k != "plan_id"} for s in t.surprised_at],
             "plans": t.plans,
+            **({"late": t.late} if t.late else {}),
         }
 
 
 def summary_line(summary: dict[str, Any]) -> str:
     """Return the closing line of the demo (its format is relied upon)."""
     s = summary
+    late = f" late={s['late']}" if "late" in s else ""
     return (
         f"summary: steps={s['steps']} explanations={s['explanations']} "
-        f"features={s['features']} surprises={s['surprises']}"
+        f"features={s['features']} surprises={s['surprises']}{late}"
     )

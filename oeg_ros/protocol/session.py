@@ -20,9 +20,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from oeg_ros.core.errors import PlanError, PlannerError, UsageError
-from oeg_ros.core.explicability import Mode
+from oeg_ros.core.explicability import Mode, Quality, plan_quality
 from oeg_ros.core.features import Change, apply_changes, delta, mentions
-from oeg_ros.core.model import Model, Step, validate
+from oeg_ros.core.model import Model, Step, forced_states, validate
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.core.strategies import STRATEGIES, Reconciler, sort_changes
@@ -124,6 +124,7 @@ class Session:
         self.timeouts = 0
         self.planner_errors = 0
         self._rec: Reconciler | None = None
+        self._quality: Quality | None = None
         self._log: Log = log or (lambda _level, _msg: None)
 
     # -- plan lifecycle --------------------------------------------------------
@@ -141,6 +142,7 @@ class Session:
             self.retired.add(self.plan_id)
         self.plan_id, self.prefix, self.steps = plan_id, tuple(prefix), tuple(steps)
         self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
+        self._quality = None
         full = self.prefix + self.steps
         try:
             v = validate(self.robot, full)
@@ -194,6 +196,20 @@ class Session:
         self.schedule, self.failure, self.not_minimal = sched, None, not_minimal
         steps = ", ".join(str(i) for i in sorted(sched)) or "none"
         self._log("info", f"plan {self.plan_id}: explanations before steps {steps} (from step {start})")
+
+    def quality(self) -> Quality | None:
+        """How the current plan, from where it starts, compares with M^R's optimum (None: it does not fit M^R).
+
+        Any plan valid in M^R is explained (another executor's planner need
+        not be optimal); this says by how much it is not. One h*_R call,
+        which the regrets of the explanation need anyway.
+        """
+        if self._rec is None:
+            return None
+        if self._quality is None:
+            start = forced_states(self.robot, self.prefix)[-1]
+            self._quality = plan_quality(self.oracle, self.robot.with_init(start), self.steps)
+        return self._quality
 
     # -- requests ---------------------------------------------------------------
     def is_stale(self, plan_id: str) -> bool:

@@ -8,6 +8,7 @@ blocks a callback (nor, through a callback, the executor waiting on it).
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -30,27 +31,7 @@ class Explainer(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("explainer", **kwargs)
-        d = demo_dir()
-        rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
-        rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
-        hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
-        hp = self.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
-        strategy = self.param("strategy", "oeg", f"one of {', '.join(NODE_STRATEGIES)}")
-        mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
-        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
-        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
-        phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
-                             "auto: the demo's phrases on the demo robot model, else generic")
-        if mode not in MODES:
-            raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
-        if phrases == "auto":
-            demo = Path(rd).resolve() == (d / "demo_robot_domain.pddl").resolve()
-            phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
-        robot, human = api.load_pair(rd, rp, hd, hp or None)
-        narrator = Narrator(robot, api.load_phrases(phrases or None))
-        self.session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
-                               log=self._log)
-        self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
+        self.session = session_from_params(self, oracle)
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
         self.worker = Worker(self, "explainer-worker")
@@ -61,16 +42,6 @@ class Explainer(JsonNode):
 
     def close(self) -> None:
         self.worker.stop()
-
-    def _log(self, level: str, msg: str) -> None:
-        # One call site per severity: rclpy refuses to change a call site's severity.
-        log = self.get_logger()
-        if level == "error":
-            log.error(msg)
-        elif level == "warn":
-            log.warning(msg)
-        else:
-            log.info(msg)
 
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":
@@ -126,6 +97,48 @@ class Explainer(JsonNode):
         if s.broken:
             self.diag.report(DiagnosticStatus.ERROR, s.broken)
         self.diag.publish()
+
+
+def session_from_params(node: JsonNode, oracle: Oracle | None) -> Session:
+    """Declare the explainer's parameters on ``node`` (models, strategy, planner, phrases); return its Session."""
+    d = demo_dir()
+    rd = node.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
+    rp = node.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
+    hd = node.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
+    hp = node.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
+    strategy = node.param("strategy", "oeg", f"one of {', '.join(NODE_STRATEGIES)}")
+    mode = node.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
+    planner = node.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
+    timeout = node.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
+    phrases = node.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
+                         "auto: the demo's phrases on the demo robot model, else generic")
+    if mode not in MODES:
+        raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
+    if phrases == "auto":
+        demos = [(d / f).resolve() for f in ("demo_robot_domain.pddl", "demo_temporal_robot_domain.pddl")]
+        demo = Path(rd).resolve() in demos
+        phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
+    robot, human = api.load_pair(rd, rp, hd, hp or None)
+    narrator = Narrator(robot, api.load_phrases(phrases or None))
+    session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
+                      log=logger_of(node))
+    node.get_logger().info(f"strategy {strategy} ({mode}); {len(session.delta)} differences between models")
+    return session
+
+
+def logger_of(node: JsonNode) -> Callable[[str, str], None]:
+    """Return log(level, message) for the Session: one call site per severity, as rclpy requires."""
+
+    def log(level: str, msg: str) -> None:
+        logger = node.get_logger()
+        if level == "error":
+            logger.error(msg)
+        elif level == "warn":
+            logger.warning(msg)
+        else:
+            logger.info(msg)
+
+    return log
 
 
 def main(argv: list[str] | None = None) -> int:

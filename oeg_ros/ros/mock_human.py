@@ -22,7 +22,9 @@ from oeg_ros.protocol import messages
 from oeg_ros.protocol.observer import Observer, summary_line
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
+from oeg_ros.ros.mock_human_plansys2 import Plansys2Watch
 
+SOURCES = ("oeg", "plansys2")
 PLAN_WAIT_S = 2.0  # a /plan overtaken by its steps is already queued or about to be taken
 
 
@@ -46,16 +48,25 @@ class MockHuman(JsonNode):
                                            "explanation the executor says was given for a step)")
         if mode not in MODES:
             raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
-        human = api.load_pair(rd, rp, hd, hp or None)[1]
-        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode)
+        self.source = self.param("source", "oeg", "whose executor to watch: oeg (rover_executor's /plan, "
+                                 "/plan_step) or plansys2 (PlanSys2's executing_plan, action_execution_info)")
+        if self.source not in SOURCES:
+            raise UsageError(f"source must be one of {', '.join(SOURCES)}, not {self.source!r}")
+        robot, human = api.load_pair(rd, rp, hd, hp or None)
+        # PlanSys2's plans need not be optimal in M^R: judge them with the robot's regrets.
+        self.observer = Observer(human, oracle or api.make_oracle(planner, timeout), mode,
+                                 robot=robot if self.source == "plansys2" else None)
         self.summaries: list[dict[str, Any]] = []
         self._plans: dict[str, dict[str, Any]] = {}
         self.pub_feedback = self.json_publisher("/human/feedback")
         self.worker = Worker(self, "mock-human-worker")
         # /explanation first: when both are ready, an explanation is taken before the step it precedes.
         self.json_subscription("/explanation", lambda p: self.worker.put("/explanation", self._explanation, p))
-        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
-        self.json_subscription("/plan_step", self.on_step)
+        if self.source == "plansys2":
+            self.plansys2 = Plansys2Watch(self)
+        else:
+            self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+            self.json_subscription("/plan_step", self.on_step)
         self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
 
     def close(self) -> None:
@@ -77,7 +88,8 @@ class MockHuman(JsonNode):
 
     def _explanation(self, payload: dict[str, Any]) -> None:
         changes = messages.changes_from_json(payload["changes"])
-        self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload)
+        self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload,
+                              late=bool(payload.get("late")))
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.observer.learn(messages.changes_from_json(payload["changes"]))
@@ -123,15 +135,15 @@ class MockHuman(JsonNode):
             self.pub_feedback(summary)
             self.say(summary_line(summary))
 
-    def _await(self, done: Callable[[], bool], topic: str, wait: float) -> None:
-        """Run jobs of ``topic`` out of turn until ``done()`` (bounded); the others keep their order."""
+    def _await(self, done: Callable[[], bool], topic: str, wait: float, *more: str) -> None:
+        """Run jobs of ``topic`` (and ``more``) out of turn until ``done()`` (bounded); the others keep their order."""
         deadline = time.monotonic() + wait
         held = []
         while not done() and time.monotonic() < deadline:
             job = self.worker.get(timeout=max(0.0, deadline - time.monotonic()))
             if job is None:
                 break
-            if job[0] == topic:
+            if job[0] == topic or job[0] in more:
                 self.guard(job[0], job[1], *job[2])
             else:
                 held.append(job)

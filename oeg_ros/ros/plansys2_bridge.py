@@ -1,0 +1,171 @@
+"""plansys2_bridge: the explainer for PlanSys2's executor, which waits for nobody.
+
+It follows ``executing_plan`` and ``action_execution_info`` with PlanSys2's
+own types and QoS, maps each PlanItem to a step, and publishes each e_k on
+/explanation while the action before a_k runs (e_0 as soon as the plan is
+known). An explanation that is ready only after its action started is
+published anyway, flagged ``"late": true``, and counted on /diagnostics. After
+each step it has dealt with it says so on /explainer/status (whether it
+explained something, and whether that was late), so a listener can tell that
+no explanation was lost. Replans (a new executing_plan) keep what the human
+was told; failed actions are logged and counted.
+
+Any plan valid in M^R is explained (PlanSys2's default planner is
+satisficing): /diagnostics says whether it is optimal and its cost gap.
+Reasoning stays in :class:`oeg_ros.protocol.session.Session` and
+:class:`oeg_ros.protocol.plansys2.Follower`; callbacks only convert messages.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from oeg_ros.core.errors import PlanError, PlannerError
+from oeg_ros.core.model import plan_cost
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.protocol import messages
+from oeg_ros.protocol.plansys2 import Event, Follower, NewPlan
+from oeg_ros.ros.common import JsonNode, Worker, main_for
+from oeg_ros.ros.explainer import session_from_params
+from oeg_ros.ros.plansys2 import (
+    ACTION_EXECUTION_INFO,
+    ACTION_EXECUTION_INFO_QOS,
+    EXECUTING_PLAN,
+    EXECUTING_PLAN_QOS,
+    items_of,
+    msg_types,
+    report_of,
+)
+
+
+class Plansys2Bridge(JsonNode):
+    """Explain the plan PlanSys2 executes, step by step, as it goes."""
+
+    def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
+        super().__init__("plansys2_bridge", **kwargs)
+        plan_topic = self.param("executing_plan_topic", EXECUTING_PLAN, "PlanSys2's plan topic")
+        info_topic = self.param("action_execution_info_topic", ACTION_EXECUTION_INFO, "PlanSys2's progress topic")
+        self.session = session_from_params(self, oracle)
+        Plan, _, Info = msg_types()
+        self.follower = Follower()
+        self.pub_explanation = self.json_publisher("/explanation")
+        self.pub_status = self.json_publisher("/explainer/status")
+        self.pub_plan = self.json_publisher("/plan")
+        self.worker = Worker(self, "plansys2-bridge-worker")
+        self._next: dict[str, int] = {}  # plan_id -> first step not dealt with yet
+        self._last_plan: str | None = None
+        self.diag.counts.update(late=0, failures=0, explanations=0)
+        self.create_subscription(Plan, plan_topic, self.on_plan, EXECUTING_PLAN_QOS)
+        self.create_subscription(Info, info_topic, self.on_info, ACTION_EXECUTION_INFO_QOS)
+
+    def close(self) -> None:
+        self.worker.stop()
+
+    # -- callbacks: convert and hand over -----------------------------------------------
+    def on_plan(self, msg: Any) -> None:
+        self.guard(EXECUTING_PLAN, self._adopt, items_of(msg))
+
+    def _adopt(self, items: list[Any]) -> None:
+        new = self.follower.plan(items)
+        if new is None:
+            self.get_logger().info("PlanSys2 published an empty plan: the executor stopped or found no plan")
+            return
+        self.worker.put(EXECUTING_PLAN, self._start, new)
+
+    def on_info(self, msg: Any) -> None:
+        # The follower is updated here, at once: lateness is judged by what the executor has reported
+        # when an explanation goes out, not by when the worker gets to the report.
+        self.guard(ACTION_EXECUTION_INFO, self._report, *report_of(msg))
+
+    def _report(self, full_name: str, action: str, args: list[str], status: int, message: str) -> None:
+        for event in self.follower.report(full_name, action, args, status, message):
+            self.worker.put(ACTION_EXECUTION_INFO, self._event, event)
+
+    # -- worker jobs ----------------------------------------------------------------------
+    def _start(self, new: NewPlan) -> None:
+        if new.plan_id != self.follower.plan_id:
+            self.get_logger().info(f"plan {new.plan_id} was replaced before it could be explained; skipped")
+            return
+        s = self.session
+        try:
+            cost = plan_cost(s.robot, new.steps)
+        except PlanError:
+            cost = 0  # the session says why the plan does not fit M^R
+        self.pub_plan(messages.plan_payload(new.plan_id, new.steps, cost, new.prefix, self._last_plan,
+                                            "a new executing_plan" if self._last_plan else ""))
+        self._last_plan = new.plan_id
+        self.get_logger().info(f"PlanSys2 plan {new.plan_id}: {len(new.steps)} steps after {len(new.prefix)} executed")
+        s.start_plan(new.plan_id, new.prefix, new.steps)
+        self._next = {new.plan_id: 0}  # only the current plan is ever delivered
+        self._report_quality()
+        self._deliver(new.plan_id)
+
+    def _report_quality(self) -> None:
+        try:
+            q = self.session.quality()
+        except (PlannerError, PlanError) as err:
+            self.diag.set("plan_optimal", "unknown")
+            self.get_logger().warning(f"cannot tell whether the plan is optimal: {err}")
+            return
+        if q is None:
+            self.diag.set("plan_optimal", "unknown")
+            return
+        self.diag.set("plan_optimal", str(q.optimal).lower())
+        self.diag.set("plan_cost", q.cost)
+        self.diag.set("cost_gap", q.gap)
+        if not q.optimal:
+            text = f"plan {self.session.plan_id} is not optimal in M^R: cost {q.cost}, optimum {q.optimal_cost}"
+            self.get_logger().info(text + "; the planner's own waste is not explained")
+            self.diag.report(DiagnosticStatus.WARN, text)
+
+    def _event(self, event: Event) -> None:
+        if event.kind == "failed":
+            self.get_logger().warning(f"plan {event.plan_id} step {event.index} failed: {event.message}")
+            self.diag.count("failures")
+        elif event.kind == "cancelled":
+            self.get_logger().info(f"plan {event.plan_id} step {event.index} was cancelled")
+        elif event.kind in ("started", "done"):
+            self._deliver(event.plan_id)
+
+    def _deliver(self, plan_id: str) -> None:
+        """Deal with every step whose explanation is due; late ones go out flagged, none is skipped."""
+        s = self.session
+        if plan_id != s.plan_id or plan_id not in self._next:
+            return
+        upto = min(self.follower.frontier(plan_id), s.n)
+        for index in range(self._next[plan_id], upto + 1):
+            clearance = s.clear(plan_id, index)
+            late = self.follower.started(plan_id, index)
+            expl = clearance.explanation
+            status = clearance.status_payload()
+            if expl is not None:
+                payload = expl.payload()
+                if late:
+                    payload["late"] = True
+                    self.diag.count("late")
+                    self.get_logger().warning(f"plan {plan_id} step {index} had started before its explanation")
+                self.pub_explanation(payload)
+                self.diag.count("explanations")
+                self.get_logger().info(f"step {index}: {expl.sentence}")
+                status["late"] = late
+            self.pub_status(status)
+            self._next[plan_id] = index + 1
+        self.diag.set("plan_id", plan_id)
+        self.diag.set("known_changes", len(s.known))
+        self.diag.counts["timeouts"] = s.timeouts
+        if s.failure:
+            self.diag.report(DiagnosticStatus.WARN, f"planner: {s.failure}")
+        if s.broken:
+            self.diag.report(DiagnosticStatus.ERROR, s.broken)
+        self.diag.publish()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(Plansys2Bridge, "plansys2_bridge", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

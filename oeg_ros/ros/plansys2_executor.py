@@ -1,0 +1,173 @@
+"""plansys2_executor_sim: a stand-in for PlanSys2's executor, for tests and ``oeg demo --executor plansys2``.
+
+It publishes exactly what PlanSys2's ExecutorNode publishes, with the same
+types and QoS: the plan on ``executing_plan`` (transient local), and an
+ActionExecutionInfo for every action of the plan (plus PlanSys2's ``:0``
+INIT entry) on ``action_execution_info``, once a second and whenever an
+action starts or ends. Like PlanSys2 it waits for nobody: each step runs as
+soon as the one before it ended. A PlanItem's time is the plan's schedule
+(``planned_step_s`` per step); ``step_duration_s`` is how long the
+simulation really takes. An injected failure plays PlanSys2's controller
+too: it replans from the current state and publishes a new executing_plan.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import Any
+
+from builtin_interfaces.msg import Duration, Time
+
+from oeg_ros import api
+from oeg_ros.core.errors import OegError, UsageError
+from oeg_ros.core.model import Step, read_plan
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol.plansys2 import Item, Status
+from oeg_ros.resources import demo_dir
+from oeg_ros.ros.common import JsonNode, main_for
+from oeg_ros.ros.plansys2 import (
+    ACTION_EXECUTION_INFO,
+    ACTION_EXECUTION_INFO_QOS,
+    EXECUTING_PLAN,
+    EXECUTING_PLAN_QOS,
+    msg_types,
+)
+
+
+class SimulatedPlansys2Executor(JsonNode):
+    """Run one plan (and the replans after an injected failure), reporting as PlanSys2 does."""
+
+    def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
+        super().__init__("plansys2_executor_sim", **kwargs)
+        d = demo_dir()
+        dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model")
+        prob = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem")
+        plan_file = self.param("plan_file", "", "plan to execute, any valid one (empty: compute an optimal plan)")
+        planner = self.param("planner", PLANNERS[0], f"planner: {' or '.join(PLANNERS)}")
+        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
+        self.step_duration = self.param("step_duration_s", 1.0, "how long each step really takes (0: at once)")
+        self.planned_step = self.param("planned_step_s", 1.0, "each step's duration in the published plan")
+        self.start_delay = self.param("start_delay_s", 0.0, "seconds between publishing the plan and its first step")
+        self.fail_at_step = self.param("fail_at_step", -1, "fail this step of the first plan, then replan (-1 off)")
+        self.min_subscribers = self.param("min_subscribers", 0,
+                                          "start once action_execution_info has this many subscribers")
+        self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
+        if self.step_duration < 0 or self.planned_step <= 0 or self.start_delay < 0:
+            raise UsageError("step_duration_s and start_delay_s must be >= 0, planned_step_s > 0")
+        self.robot = api.load_pair(dom, prob)[0]
+        self.oracle = oracle or api.make_oracle(planner, timeout)
+        given = read_plan(plan_file) if plan_file else None
+        # PlanSys2 runs whatever valid plan its planner found: optimal or not.
+        self.steps, _ = api.robot_plan(self.oracle, self.robot, given, allow_suboptimal=True)
+        self.Plan, self.PlanItem, self.Info = msg_types()
+        self.pub_plan = self.create_publisher(self.Plan, EXECUTING_PLAN, EXECUTING_PLAN_QOS)
+        self.pub_info = self.create_publisher(self.Info, ACTION_EXECUTION_INFO, ACTION_EXECUTION_INFO_QOS)
+        self.done = threading.Event()
+        self.exit_code = 0
+        self._lock = threading.Lock()
+        self._infos: list[Any] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._mission_guarded, name="mission", daemon=True)
+        self.create_timer(1.0, self._publish_infos)  # PlanSys2's executor reports once a second
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+    # -- what PlanSys2 publishes ------------------------------------------------------------
+    def _items(self, steps: tuple[Step, ...]) -> list[Item]:
+        return [Item(i * self.planned_step, step.text(), self.planned_step) for i, step in enumerate(steps)]
+
+    def _stamp(self) -> Time:
+        return self.get_clock().now().to_msg()  # type: ignore[no-any-return]
+
+    def _info(self, full_name: str, step: Step | None, duration: float) -> Any:
+        info = self.Info(status=int(Status.NOT_EXECUTED), action_full_name=full_name,
+                         action=step.action if step else "INIT", arguments=list(step.args) if step else [],
+                         completion=0.0, message_status="")
+        info.duration = Duration(sec=int(duration), nanosec=int((duration % 1) * 1e9))
+        info.start_stamp = info.status_stamp = self._stamp()
+        return info
+
+    def _set(self, info: Any, status: Status, completion: float, message: str = "") -> None:
+        with self._lock:
+            now = self._stamp()
+            if status is Status.EXECUTING:
+                info.start_stamp = now
+            info.status, info.status_stamp, info.completion, info.message_status = int(status), now, completion, message
+        self._publish_infos()
+
+    def _publish_infos(self) -> None:
+        with self._lock:  # held while publishing: _set must not change a message being sent
+            for info in self._infos:
+                try:
+                    self.pub_info.publish(info)
+                except Exception:  # noqa: BLE001 - the context may be shutting down
+                    return
+
+    # -- the mission ---------------------------------------------------------------------------
+    def _wait_for_subscribers(self) -> None:
+        deadline = time.monotonic() + self.discovery_timeout
+        while (self.pub_info.get_subscription_count() < self.min_subscribers
+               and time.monotonic() < deadline and not self._stop.wait(0.05)):
+            pass
+
+    def _mission_guarded(self) -> None:
+        try:
+            self._mission()
+        except OegError as err:
+            self.get_logger().error(f"mission aborted: {err}")
+            self.exit_code = 1
+        except Exception as err:  # noqa: BLE001 - a context shut down mid-publish ends the mission quietly
+            if not self._stop.is_set():
+                self.get_logger().error(f"mission aborted: {type(err).__name__}: {err}")
+                self.exit_code = 1
+        finally:
+            self.done.set()
+
+    def _mission(self) -> None:
+        state = self.robot.init
+        steps, failed_once = self.steps, False
+        self._wait_for_subscribers()
+        while not self._stop.is_set():
+            items = self._items(steps)
+            init = self._info(":0", None, 0.0)
+            init.status = int(Status.SUCCEEDED)
+            infos = [self._info(it.full_name, step, it.duration) for it, step in zip(items, steps)]
+            with self._lock:
+                self._infos = [init, *infos]
+            self.pub_plan.publish(self.Plan(items=[self.PlanItem(time=it.time, action=it.action,
+                                                                 duration=it.duration) for it in items]))
+            self.get_logger().info(f"executing plan of {len(steps)} steps")
+            if self._stop.wait(self.start_delay):
+                return
+            failed = None
+            for index, (step, info) in enumerate(zip(steps, infos)):
+                self._set(info, Status.EXECUTING, 0.0)
+                if self._stop.wait(self.step_duration):
+                    return
+                if index == self.fail_at_step and not failed_once:
+                    failed_once, failed = True, index
+                    self._set(info, Status.FAILED, 0.5, "injected failure")
+                    self.get_logger().warning(f"step {index} {step.text()} failed (injected); replanning")
+                    break
+                state = self.robot.ground(step).apply(state)
+                self._set(info, Status.SUCCEEDED, 1.0)
+            if failed is None:
+                self.get_logger().info("plan succeeded")
+                return
+            steps, _ = api.robot_plan(self.oracle, self.robot.with_init(state), None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return main_for(SimulatedPlansys2Executor, "plansys2_executor_sim", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
