@@ -60,6 +60,9 @@ class Plansys2Bridge(JsonNode):
         self.diag.counts.update(late=0, failures=0, explanations=0)
         self.create_subscription(Plan, plan_topic, self.on_plan, EXECUTING_PLAN_QOS)
         self.create_subscription(Info, info_topic, self.on_info, ACTION_EXECUTION_INFO_QOS)
+        if self.param("warm_up", True, "solve M^R and M^H from their initial states at start (the first "
+                                       "questions of any plan's scan), so the first explanations are not late"):
+            self.worker.put("warm-up", self._warm_up)
 
     def close(self) -> None:
         self.worker.stop()
@@ -85,6 +88,16 @@ class Plansys2Bridge(JsonNode):
             self.worker.put(ACTION_EXECUTION_INFO, self._event, event)
 
     # -- worker jobs ----------------------------------------------------------------------
+    def _warm_up(self) -> None:
+        # PlanSys2 starts acting as soon as it publishes a plan; what every scan from I asks
+        # first (and loading the planner itself) is better done before that.
+        s = self.session
+        try:
+            for model in (s.robot, s.human):
+                s.oracle.h(model, model.init)
+        except PlannerError as err:
+            self.get_logger().warning(f"warm-up planner call failed: {err}")
+
     def _start(self, new: NewPlan) -> None:
         if new.plan_id != self.follower.plan_id:
             self.get_logger().info(f"plan {new.plan_id} was replaced before it could be explained; skipped")
