@@ -27,8 +27,10 @@ from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.resources import demo_dir
 
-SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)$")
-NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human"}
+SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)(?: late=(\d+))?$")
+NODES = {"rover_executor": "executor", "explainer": "explainer", "mock_human": "mock_human",
+         "plansys2_bridge": "plansys2_bridge", "plansys2_executor_sim": "plansys2_executor"}
+EXECUTORS = ("oeg", "plansys2")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -47,6 +49,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
     p.add_argument("--clearance-timeout", type=float, default=900.0,
                    help="longest wait of the executor for the explainer, per step")
+    p.add_argument("--executor", choices=EXECUTORS, default="oeg",
+                   help="oeg: rover_executor waits for each explanation; plansys2: a simulated PlanSys2 executor "
+                        "(waits for nobody) followed by plansys2_bridge")
+    p.add_argument("--start-delay", type=float, default=30.0,
+                   help="plansys2: seconds from publishing the plan to its first action (the explainer's head start)")
+    p.add_argument("--plan", default=None, help="plansys2: the plan PlanSys2 runs, any valid one (default: optimal)")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a random one, 1-101)")
     p.add_argument("--run-timeout", type=float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
@@ -102,6 +110,8 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     models = {"robot_domain": args.robot_domain, "robot_problem": args.robot_problem}
     human = {"human_domain": args.human_domain or args.robot_domain, "human_problem": args.human_problem or ""}
     planning = {"planner": args.planner, "planner_timeout_s": float(args.planner_timeout)}
+    if args.executor == "plansys2":
+        return plansys2_commands(args, models, human, planning)
     return {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
@@ -114,6 +124,22 @@ def commands(args: argparse.Namespace) -> dict[str, list[str]]:
     }
 
 
+def plansys2_commands(args: argparse.Namespace, models: dict[str, object], human: dict[str, object],
+                      planning: dict[str, object]) -> dict[str, list[str]]:
+    """The bridge and the mock human watching PlanSys2's topics, then the simulated PlanSys2 executor."""
+    return {
+        "plansys2_bridge": node_command("plansys2_bridge") + ros_args(
+            {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
+             "phrases": "auto" if args.phrases is None else args.phrases}),
+        "mock_human": node_command("mock_human") + ros_args(
+            {**models, **human, **planning, "explicability": args.explicability, "transcript": True,
+             "source": "plansys2", "explanation_wait_s": float(args.run_timeout)}),
+        "plansys2_executor_sim": node_command("plansys2_executor_sim") + ros_args(
+            {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
+             "start_delay_s": float(args.start_delay), "plan_file": args.plan or "", "min_subscribers": 2}),
+    }
+
+
 class Demo:
     """The three processes, the relayed transcript and the summary it ends with."""
 
@@ -123,7 +149,7 @@ class Demo:
         self.env = demo_env(args.domain_id, self.tmp.name)
         self.procs: dict[str, subprocess.Popen[str]] = {}
         self.logs: dict[str, Path] = {}
-        self.summary: tuple[int, int, int, int] | None = None
+        self.summary: tuple[int, ...] | None = None
         self.finished = threading.Event()
 
     def start(self) -> None:
@@ -144,7 +170,7 @@ class Demo:
             print(line.rstrip("\n"), flush=True)
             m = SUMMARY.match(line.strip())
             if m:
-                self.summary = tuple(int(x) for x in m.groups())  # type: ignore[assignment]
+                self.summary = tuple(int(x or 0) for x in m.groups())
                 self.finished.set()
         self.finished.set()
 
@@ -187,6 +213,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"oeg demo: strategy {args.strategy}; ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, discovery on localhost only")
     print(f"  robot model: {args.robot_domain} + {args.robot_problem}")
     print(f"  human model: {human} + {args.human_problem or args.robot_problem}")
+    if args.executor == "plansys2":
+        print(f"  (PlanSys2 waits for nobody: its first action starts {args.start_delay:g} s after its plan; an "
+              "explanation that comes after its action started is flagged late)", flush=True)
     if args.strategy == "none":
         print("  (no explanations: the human's surprises show what it would not have expected)", flush=True)
     else:
@@ -212,6 +241,8 @@ def run(args: argparse.Namespace) -> int:
         print("oeg demo: error: the mock human ended without a summary", file=sys.stderr)
         return Exit.FAILURE
     surprises = demo.summary[3]
+    if len(demo.summary) > 4 and demo.summary[4]:
+        print(f"oeg demo: {demo.summary[4]} explanation(s) came after their step had started", file=sys.stderr)
     if surprises:
         print(f"oeg demo: the human was surprised {surprises} time(s)", file=sys.stderr)
         return Exit.FAILURE
