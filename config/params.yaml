@@ -34,3 +34,28 @@ mock_human:
     planner_timeout_s: 60.0
     transcript: false           # print what the person experiences on stdout (oeg demo sets it)
     explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step
+    source: oeg                 # oeg (rover_executor's topics) or plansys2 (PlanSys2's executor's)
+
+plansys2_bridge:                # the explainer for PlanSys2's executor (docs/plansys2.md)
+  ros__parameters:
+    human_problem: ""
+    strategy: oeg
+    explicability: tie-robust
+    planner: symk
+    planner_timeout_s: 60.0
+    phrases: auto
+    executing_plan_topic: executing_plan
+    action_execution_info_topic: action_execution_info
+    warm_up: true               # solve M^R and M^H from I at start, before the first plan
+
+plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its topics, waits for nobody
+  ros__parameters:
+    plan_file: ""               # any plan valid in M^R; empty: an optimal plan
+    planner: symk
+    planner_timeout_s: 60.0
+    step_duration_s: 1.0        # how long each step really takes
+    planned_step_s: 1.0         # each step's duration in the published plan
+    start_delay_s: 0.0          # from publishing the plan to its first action
+    fail_at_step: -1            # fail this step of the first plan, then replan
+    min_subscribers: 0          # start once action_execution_info has this many subscribers ...
+    discovery_timeout_s: 30.0   # ... or after this long
