@@ -220,7 +220,7 @@ def test_missing_file_is_bad_model_input_naming_it(capsys: pytest.CaptureFixture
 @pytest.mark.parametrize("which, text, reason", [
     ("domain", CORRIDOR.replace("(:action raise_flag", "(:action raise_flag (:parameters"), "cannot parse PDDL domain"),
     ("problem", corridor_problem().replace("(:goal", "(:goal (and"), "cannot parse PDDL problem"),
-    ("domain", CONDITIONAL, "conditional, universal or numeric effects are not supported"),
+    ("domain", CONDITIONAL, "conditional effects (when) are not supported"),
 ])
 def test_malformed_or_unsupported_pddl_is_bad_model_input_naming_the_file(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, which: str, text: str, reason: str

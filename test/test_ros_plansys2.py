@@ -128,3 +128,19 @@ def test_with_steps_that_take_no_time_late_explanations_are_counted_and_none_is_
     # The detour is PlanSys2's planner's waste: accepted, reported, never explained.
     assert diag["plan_optimal"] == "false" and diag["cost_gap"] == "2" and diag["plan_cost"] == "7"
     assert {e["step"]["index"] for e in said} == {2, 5}
+
+
+def test_a_failed_action_and_the_new_executing_plan_are_followed(ps2: Any, tmp_path: Path) -> None:
+    nodes, rec, files = ps2
+    # The drive to w1 (step 1) fails; PlanSys2's controller replans from where the rover stands.
+    summary = run(nodes, rec, files, tmp_path, TINY_PLAN, step_duration_s=1.0, start_delay_s=30.0, fail_at_step=1)
+    plans = rec.of("/plan")
+    assert [p["plan_id"] for p in plans] == ["plansys2-1", "plansys2-2"]
+    assert plans[1]["prefix"] == [{"action": "calibrate", "args": ["rover0", "cam0", "w0"]}]
+    assert plans[1]["replaces"] == "plansys2-1"
+    diag = rec.diag["plansys2_bridge"]
+    assert diag["failures"] == "1" and diag["late"] == "0"
+    # Calibrating was explained in the first plan and stays explained; the new plan needs only the drive back.
+    said = [(e["plan_id"], e["step"]["index"]) for e in rec.of("/explanation")]
+    assert said[0] == ("plansys2-1", 0) and len(said) == 2 and said[1][0] == "plansys2-2"
+    assert summary["plans"] == 2 and summary["surprises"] == 0, summary

@@ -12,12 +12,15 @@ included: a late one is counted, never lost.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.model import Step, plan_cost
 from oeg_ros.protocol import messages
+from oeg_ros.protocol.observer import Observer
 from oeg_ros.protocol.plansys2 import Event, Follower, Item
+from oeg_ros.ros.common import Worker
 from oeg_ros.ros.plansys2 import (
     ACTION_EXECUTION_INFO,
     ACTION_EXECUTION_INFO_QOS,
@@ -28,14 +31,26 @@ from oeg_ros.ros.plansys2 import (
     report_of,
 )
 
-if TYPE_CHECKING:
-    from oeg_ros.ros.mock_human import MockHuman
+
+class Watcher(Protocol):
+    """What the watch needs of the mock human node (kept apart so the two modules do not import each other)."""
+
+    observer: Observer
+    worker: Worker
+    explanation_wait: float
+
+    def guard(self, topic: str, fn: Callable[..., None], *args: Any) -> None: ...
+    def create_subscription(self, *args: Any, **kwargs: Any) -> Any: ...
+    def json_subscription(self, topic: str, handler: Callable[[dict[str, Any]], None]) -> None: ...
+    def _plan(self, payload: dict[str, Any]) -> None: ...
+    def _step(self, payload: dict[str, Any]) -> None: ...
+    def _await(self, done: Callable[[], bool], topic: str, wait: float, *more: str) -> None: ...
 
 
 class Plansys2Watch:
     """Subscribe to PlanSys2's topics for ``node`` and feed its worker the same jobs /plan and /plan_step would."""
 
-    def __init__(self, node: MockHuman) -> None:
+    def __init__(self, node: Watcher) -> None:
         self.node = node
         Plan, _, Info = msg_types()
         self.follower = Follower()
