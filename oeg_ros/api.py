@@ -106,7 +106,7 @@ def explain(
     """Run ``strategy`` for the robot plan (computed when not given).
 
     ``allow_suboptimal``: a given plan only has to be valid in M^R; it is
-    explained with the regret definition of SEMANTICS.md.
+    explained with the regret definition of docs/semantics.md.
     """
     start = time.monotonic()
     if allow_suboptimal and Mode(mode) is Mode.PLAN:

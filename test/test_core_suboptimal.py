@@ -1,4 +1,4 @@
-"""Plans that are not optimal in M^R (SEMANTICS.md, "Plans from other executors"): regret-based explicability.
+"""Plans that are not optimal in M^R (docs/semantics.md, "Plans from other executors"): regret-based explicability.
 
 The robot's own waste (a detour its planner took) is never explained; what
 surprises the human only because its model differs still is.

@@ -1,4 +1,4 @@
-"""PlanSys2-style temporal domains (SEMANTICS.md, "Temporal domains"): durative actions read as one instantaneous
+"""PlanSys2-style temporal domains (docs/semantics.md, "Temporal domains"): durative actions read as one instantaneous
 action in two phases, features that keep their time specifier, on PlanSys2's own example domains and the demo.
 """
 
@@ -79,7 +79,7 @@ def a_json() -> dict[str, Any]:
 
 
 def two_phase(parts: frozenset[tuple[str, str, tuple[str, ...]]], s: State) -> State | None:
-    """SEMANTICS.md's two phases, simulated directly: None when the action cannot run from s."""
+    """docs/semantics.md's two phases, simulated directly: None when the action cannot run from s."""
     def part(f: str, t: str) -> set[tuple[str, ...]]:
         return {at for ff, tt, at in parts if ff == f and tt == t}
 

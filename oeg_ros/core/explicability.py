@@ -1,4 +1,4 @@
-"""Explicability of one step of the robot's plan in a human model (SEMANTICS.md).
+"""Explicability of one step of the robot's plan in a human model (docs/semantics.md).
 
 A step is explicable when it starts *some* optimal continuation of what the
 human has seen (tie-robust, the default), or, in the paper-faithful ``plan``
@@ -6,7 +6,7 @@ mode, when the planner's own plan from there starts with it.
 
 For a plan that is not optimal in M^R (another executor's satisficing
 planner), a step is explicable when it wastes no more in the human's model
-than it does in the robot's own (its *regret*, SEMANTICS.md "Plans from other
+than it does in the robot's own (its *regret*, docs/semantics.md "Plans from other
 executors"); for an optimal plan every robot regret is 0 and this is the
 definition above.
 """
@@ -164,7 +164,7 @@ class Judge:
         For a plan that is not optimal in M^R: whether it is valid in
         ``model`` and wastes no more there than in M^R, i.e.
         cost_M(π) - h*_M(I) <= cost_R(π) - h*_R(I). Without cost differences
-        this is SEMANTICS.md's "h*_M(I) >= h*_{M^R}(I)"; written as a waste it
+        this is docs/semantics.md's "h*_M(I) >= h*_{M^R}(I)"; written as a waste it
         also stays today's test for an optimal plan when costs differ.
         """
         v = validate(model, self.plan)

@@ -48,7 +48,7 @@ class ActionSchema:
 
     A durative action (``timed`` is not None) keeps its conditions and
     effects by time specifier in ``timed``; ``pre``/``neg_pre``/``add``/
-    ``delete`` are then its instantaneous reading (SEMANTICS.md, "Temporal
+    ``delete`` are then its instantaneous reading (docs/semantics.md, "Temporal
     domains"), which is all that planning and progression ever look at.
     ``never``: an over-all or at-end condition contradicts the action's own
     start effects, so it is applicable nowhere.
@@ -84,7 +84,7 @@ class ActionSchema:
 def durative_action(
     name: str, params: tuple[tuple[str, str], ...], timed: Iterable[TimedPart], cost: int = 1
 ) -> ActionSchema:
-    """Read a durative action as one instantaneous action in two phases (SEMANTICS.md).
+    """Read a durative action as one instantaneous action in two phases (docs/semantics.md).
 
     Its at-start conditions hold in s; its at-start effects give s_mid; its
     over-all and at-end conditions hold in s_mid; its at-end effects give
@@ -204,9 +204,6 @@ class Model:
     def with_init(self, state: Iterable[Atom]) -> Model:
         return replace(self, init=frozenset(state))
 
-    def with_actions(self, actions: Sequence[ActionSchema]) -> Model:
-        return replace(self, actions=tuple(actions))
-
 
 def _ground(model: Model, step: Step) -> GroundAction:
     schema = model.action(step.action)
@@ -228,7 +225,7 @@ def forced_states(model: Model, plan: Sequence[Step]) -> list[State]:
     """Return s_0..s_n: the plan's effects in ``model`` applied without checking preconditions.
 
     The human has *seen* the prefix happen, so its preconditions are not
-    checked (SEMANTICS.md, "prefix forced").
+    checked (docs/semantics.md, "prefix forced").
     """
     states = [model.init]
     for step in plan:
@@ -261,10 +258,6 @@ def validate(model: Model, plan: Sequence[Step], start: State | None = None) -> 
         state = ga.apply(state)
         cost += ga.cost
     return Validation(cost, None, frozenset(), model.goal <= state)
-
-
-def plan_cost(model: Model, plan: Sequence[Step]) -> int:
-    return sum(model.action(s.action).cost for s in plan)
 
 
 def check_steps(model: Model, plan: Sequence[Step]) -> None:

@@ -1,7 +1,7 @@
-"""Explanation strategies: mce, mme, oeg and oeg-minimal (SEMANTICS.md, "Strategies").
+"""Explanation strategies: mce, mme, oeg and oeg-minimal (docs/semantics.md, "Strategies").
 
 Search is by increasing size over the non-vacuous differences, in the
-deterministic tie order of SEMANTICS.md, so the first set that passes is the
+deterministic tie order of docs/semantics.md, so the first set that passes is the
 answer. Candidate checks go through one :class:`Judge`, so every h* the
 planner ever computed is reused across candidates.
 """
@@ -69,7 +69,7 @@ class Reconciler:
         self.oracle = oracle
         self.mode = Mode(mode)
         # With M^R the judge allows each step the robot's own regret, so a plan
-        # that is not optimal in M^R is explained per SEMANTICS.md (for an
+        # that is not optimal in M^R is explained per docs/semantics.md (for an
         # optimal one this costs the one h*_R(I) that checking it did already).
         self.judge = Judge(oracle, self.plan, self.mode, naive=naive, robot=robot)
         self.delta = delta(robot, human)

@@ -50,7 +50,9 @@ def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) 
     domain_text, problem_text = _read_text(dpath), _read_text(ppath)
     _reject_unsupported(domain_text, dpath)
     try:
-        PDDLReader().parse_problem_string(domain_text, None)
+        # The domain alone first, so its errors name the domain file; the
+        # domain's name survives only here (the problem's name replaces it).
+        domain_name = PDDLReader().parse_problem_string(domain_text, None).name
     except Exception as err:  # noqa: BLE001 - the reader raises many kinds
         raise ModelError(f"cannot parse PDDL domain: {_one_line(err)}", context=str(dpath)) from err
     try:
@@ -58,7 +60,7 @@ def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) 
     except Exception as err:  # noqa: BLE001
         raise ModelError(f"cannot parse PDDL problem: {_one_line(err)}", context=str(ppath)) from err
     try:
-        return _from_up(up_problem, source=f"{dpath} + {ppath}")
+        return _from_up(up_problem, source=f"{dpath} + {ppath}", domain=domain_name)
     except ModelError as err:
         raise err.with_context(f"{dpath} + {ppath}") from None
 
@@ -78,7 +80,7 @@ def _read_text(path: Path) -> str:
 
 
 def _reject_unsupported(domain_text: str, path: Path) -> None:
-    """Name constructs the reading of SEMANTICS.md does not cover before the parser gets them."""
+    """Name constructs the reading of docs/semantics.md does not cover before the parser gets them."""
     body = "\n".join(line.split(";", 1)[0] for line in domain_text.splitlines())
     if _DERIVED.search(body):
         raise ModelError("derived predicates (:derived) are not supported", context=str(path))
@@ -107,7 +109,7 @@ def _conjuncts(exp: Any) -> list[Any]:
     return [a for c in exp.args for a in _conjuncts(c)] if exp.is_and() else [exp]
 
 
-def _from_up(p: Any, source: str) -> Model:
+def _from_up(p: Any, source: str, domain: str) -> Model:
     types = tuple(
         (t.name.lower(), t.father.name.lower() if t.father is not None else None) for t in p.user_types
     )
@@ -160,7 +162,7 @@ def _from_up(p: Any, source: str) -> Model:
             )
         )
     init = set()
-    # Durations are read and ignored (SEMANTICS.md); they are not fluents.
+    # Durations are read and ignored (docs/semantics.md); they are not fluents.
     for fexp, val in p.explicit_initial_values.items():
         if val.is_true():
             init.add(_atom(fexp, "init"))
@@ -172,10 +174,9 @@ def _from_up(p: Any, source: str) -> Model:
             raise ModelError("goal: negative goals are not supported")
         goal.add(_atom(g, "goal"))
     objects = tuple((o.name.lower(), o.type.name.lower()) for o in p.all_objects)
-    domain_name = getattr(p, "name", "") or ""
     return Model(
-        domain=domain_name.lower(),
-        problem=domain_name.lower(),
+        domain=(domain or "").lower(),
+        problem=(getattr(p, "name", "") or "").lower(),
         types=types,
         predicates=tuple(sorted(preds)),
         objects=objects,

@@ -39,7 +39,7 @@ class Observer:
     ) -> None:
         self.human, self.oracle, self.mode = human, oracle, Mode(mode)
         # M^R, for its regrets: a plan that is not optimal there (another executor's) is
-        # judged per SEMANTICS.md; without it every plan is taken to be optimal in M^R.
+        # judged per docs/semantics.md; without it every plan is taken to be optimal in M^R.
         self.robot = robot
         self.changes: set[Change] = set()  # everything it knows now
         self.told: set[Change] = set()  # what explanations told it

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from oeg_ros.core.errors import OegError
-from oeg_ros.core.model import Step, plan_cost
+from oeg_ros.core.model import Step
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.observer import Observer
 from oeg_ros.protocol.plansys2 import Event, Follower, Item
@@ -70,7 +70,7 @@ class Plansys2Watch:
         if new is None:
             return
         try:
-            cost = plan_cost(self.node.observer.human, new.steps)
+            cost = sum(self.node.observer.human.action(step.action).cost for step in new.steps)
         except OegError:
             cost = 0  # an action the human model lacks: the judge will say so; the cost is for the transcript
         # Only the newest plan's steps are kept: memory stays bounded over many replans.

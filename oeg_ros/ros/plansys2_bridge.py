@@ -24,7 +24,6 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from oeg_ros.core.errors import PlanError, PlannerError
-from oeg_ros.core.model import plan_cost
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.plansys2 import Event, Follower, NewPlan
@@ -104,7 +103,7 @@ class Plansys2Bridge(JsonNode):
             return
         s = self.session
         try:
-            cost = plan_cost(s.robot, new.steps)
+            cost = sum(s.robot.action(step.action).cost for step in new.steps)
         except PlanError:
             cost = 0  # the session says why the plan does not fit M^R
         self.pub_plan(messages.plan_payload(new.plan_id, new.steps, cost, new.prefix, self._last_plan,

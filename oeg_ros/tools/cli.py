@@ -101,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--explicability", choices=MODES, default=MODES[0])
     ex.add_argument("--allow-suboptimal", action="store_true",
                     help="accept a --plan that is valid but not optimal in M^R; the robot's own waste is "
-                         "not explained (regret, SEMANTICS.md)")
+                         "not explained (regret, docs/semantics.md)")
     ex.add_argument("--phrases", help="YAML narration phrases")
     ex.add_argument("--json", action="store_true", help="print exactly one JSON object")
     ex.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -141,7 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"oeg: error: {what}{err}", file=sys.stderr)
         return code
     except KeyboardInterrupt:
-        return 130
+        return Exit.INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`oeg plan | head`): not an error of ours.
         sys.stderr.close()
