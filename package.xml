@@ -13,6 +13,9 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-jsonschema</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- plansys2_bridge and source:=plansys2 only: PlanSys2's own messages (./dev builds a copy into .venv) -->
+  <exec_depend>plansys2_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <!-- unified-planning, up-fast-downward and up-symk come from PyPI (see requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
