@@ -125,21 +125,20 @@ def test_atoms_that_may_name_the_same_fact_for_some_arguments_are_rejected() -> 
                         {("pre", OVER_ALL, ("p", "?a")), ("delete", AT_START, ("p", "?b"))})
 
 
-@pytest.mark.parametrize("edit, says", [
-    ("(at end (when (battery_low ?r) (battery_full ?r)))", "conditional"),
-    ("(at end(battery_full ?r)) (at end (increase (battery_level ?r) 10))", "numeric fluent battery_level"),
-    ("derived", "derived predicates"),
+@pytest.mark.parametrize("old, new, says", [
+    ("(at end(battery_full ?r))", "(at end (when (battery_low ?r) (battery_full ?r)))", "conditional effects"),
+    ("(at end(battery_full ?r))", "(at end(battery_full ?r)) (at end (increase (battery_level ?r) 10))",
+     "numeric effects are not supported"),
+    ("(over all(battery_full ?r))", "(over all(battery_full ?r)) (at start (> (battery_level ?r) 10))",
+     "unsupported expression"),
+    (";; Actions ;;", "(:derived (battery_low ?r - robot) (not (battery_full ?r)))\n;; Actions ;;",
+     "derived predicates"),
 ])
 def test_unsupported_pddl_exits_3_naming_the_construct(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                                                       edit: str, says: str) -> None:
+                                                       old: str, new: str, says: str) -> None:
     text = (DATA / "simple_example.pddl").read_text()
-    if edit == "derived":
-        derived = "(:derived (battery_low ?r - robot) (not (battery_full ?r)))\n"
-        text = text.replace(";; Actions ;;", derived + ";; Actions ;;")
-    else:
-        text = text.replace("(at end(battery_full ?r))", edit)
-        if "battery_level" in edit:
-            text = text.replace("(:functions\n\n)", "(:functions (battery_level ?r - robot))")
+    assert old in text
+    text = text.replace(old, new).replace("(:functions\n\n)", "(:functions (battery_level ?r - robot))")
     bad = tmp_path / "bad.pddl"
     bad.write_text(text)
     code = main(["explain", "--robot-domain", str(bad), "--robot-problem", str(DATA / "simple_problem.pddl"),
@@ -147,6 +146,22 @@ def test_unsupported_pddl_exits_3_naming_the_construct(capsys: pytest.CaptureFix
     err = capsys.readouterr().err
     assert code == Exit.BAD_MODEL == 3, err
     assert says in err and "bad.pddl" in err
+
+
+def test_a_duration_computed_from_a_numeric_fluent_is_read_and_ignored(tmp_path: Path) -> None:
+    text = (DATA / "simple_example.pddl").read_text()
+    text = text.replace("(:functions\n\n)", "(:functions (distance ?a ?b - room))")
+    text = text.replace(":duration ( = ?duration 5)\n    :condition (and\n        (at start(connected",
+                        ":duration ( = ?duration (distance ?r1 ?r2))\n    :condition (and\n        (at start(connected")
+    assert "(distance ?r1 ?r2))" in text
+    dom, prob = tmp_path / "d.pddl", tmp_path / "p.pddl"
+    dom.write_text(text)
+    prob.write_text((DATA / "simple_problem.pddl").read_text().replace(
+        "(robot_at leia entrance))", "(robot_at leia entrance) (= (distance entrance dinning) 3))"))
+    with_fluent = api.load_pair(dom, prob)[0]
+    plain = simple()[0]
+    assert with_fluent.actions == plain.actions and with_fluent.init == plain.init
+    assert "distance" not in dict(with_fluent.predicates)
 
 
 # -- explanations on PlanSys2's examples ---------------------------------------------------

@@ -94,6 +94,8 @@ def _one_line(err: BaseException) -> str:
 def _atom(exp: Any, where: str) -> Atom:
     if not exp.is_fluent_exp():
         raise ModelError(f"{where}: unsupported expression {exp} (only STRIPS atoms are supported)")
+    if not exp.fluent().type.is_bool_type():
+        raise ModelError(f"{where}: numeric fluent {exp.fluent().name} is used; only durations may use one")
     args: list[str] = []
     for arg in exp.args:
         if arg.is_parameter_exp():
@@ -114,8 +116,13 @@ def _from_up(p: Any, source: str, domain: str) -> Model:
         (t.name.lower(), t.father.name.lower() if t.father is not None else None) for t in p.user_types
     )
     preds = []
+    # A temporal domain may compute durations from numeric fluents ((= ?duration (distance ?a ?b))):
+    # durations are ignored, so such fluents are too; any other use of them is rejected where it occurs.
+    temporal = any(hasattr(a, "duration") for a in p.actions)
     for f in p.fluents:
         if not f.type.is_bool_type():
+            if temporal:
+                continue
             raise ModelError(
                 f"numeric fluent {f.name} is not supported (only :action-costs' total-cost and durations)"
             )
@@ -164,6 +171,8 @@ def _from_up(p: Any, source: str, domain: str) -> Model:
     init = set()
     # Durations are read and ignored (docs/semantics.md); they are not fluents.
     for fexp, val in p.explicit_initial_values.items():
+        if fexp.is_fluent_exp() and not fexp.fluent().type.is_bool_type() and temporal:
+            continue  # a value only durations use
         if val.is_true():
             init.add(_atom(fexp, "init"))
         elif not val.is_false():
