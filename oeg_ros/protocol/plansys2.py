@@ -23,8 +23,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
-from oeg_ros.core.model import Step, parse_atom
+from oeg_ros.core.explicability import Quality, plan_quality
+from oeg_ros.core.model import Step, forced_states, parse_atom
 from oeg_ros.protocol.messages import MessageError, plan_id_for
+from oeg_ros.protocol.session import Session
 
 RUN = "plansys2"
 
@@ -192,3 +194,17 @@ class Follower:
             while last + 1 < len(items) and items[last + 1].time == items[first].time:
                 last += 1
             return last
+
+
+def quality_of(session: Session) -> Quality | None:
+    """How the session's plan, from where it starts, compares with M^R's optimum (None: no plan that fits M^R).
+
+    Another executor's planner need not be optimal, so any plan valid in M^R
+    is explained; this says by how much it is not (one h*_R call, which the
+    scan's regrets need anyway).
+    """
+    robot, prefix, steps = session.robot, session.prefix, session.steps
+    if session.plan_id is None or session.broken:
+        return None
+    start = forced_states(robot, prefix)[-1]
+    return plan_quality(session.oracle, robot.with_init(start), steps)

@@ -1,13 +1,21 @@
 """explainer: publish each sub-explanation on /explanation just before its step, then clear the step.
 
-All reasoning lives in :class:`oeg_ros.protocol.session.Session`; this node converts
-messages and runs the session on a worker thread, so a planner call never
-blocks a callback (nor, through a callback, the executor waiting on it).
+All reasoning lives in :class:`oeg_ros.protocol.session.Session`; this node
+converts messages. It is anytime: the session's scan runs on the node's own
+scan thread while the robot moves, one step per :meth:`Session.work` call,
+and the subscription callbacks answer PENDING steps from the schedule as it
+stands (under the session's lock), so no callback ever waits on a planner.
+A step the scan has not decided yet is cleared by the scan thread the moment
+it is. The scan has its own thread rather than a callback group because it
+must progress whatever executor the node is added to (the in-process tests
+spin all nodes in one single-threaded executor).
 """
 
 from __future__ import annotations
 
 import sys
+import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -21,9 +29,10 @@ from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.session import NODE_STRATEGIES, Session
+from oeg_ros.protocol.session import NODE_STRATEGIES, Clearance, Session
+from oeg_ros.protocol.timing import EventLog
 from oeg_ros.resources import demo_dir
-from oeg_ros.ros.common import JsonNode, Worker, main_for
+from oeg_ros.ros.common import JsonNode, main_for
 
 
 class Explainer(JsonNode):
@@ -31,27 +40,43 @@ class Explainer(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("explainer", **kwargs)
-        self.session = session_from_params(self, oracle)
+        timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
+                              "(empty: off; `oeg demo --timeline` draws them)")
+        self.session = session_from_params(self, oracle, logger_of(self))
+        self.oracle = self.session.oracle
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
-        self.worker = Worker(self, "explainer-worker")
+        self.events = EventLog(timeline or None, "explainer")
         self._parked: dict[str, dict[str, Any]] = {}  # PENDING for a plan not received yet
-        self.json_subscription("/plan", lambda p: self.worker.put("/plan", self._plan, p))
+        self._reported = {"timeouts": 0, "planner_errors": 0}
+        self._busy_s = 0.0
+        self._failure = ""
+        self._reporting = threading.RLock()  # both threads report; a failure goes out once, before its fallback
+        self._wake, self._stop = threading.Event(), threading.Event()
+        self.json_subscription("/plan", self._plan)
         self.json_subscription("/plan_step", self.on_step)
-        self.json_subscription("/human_model/update", lambda p: self.worker.put("/human_model/update", self._update, p))
+        self.json_subscription("/human_model/update", self._update)
+        self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
+        self._scanner.start()
 
     def close(self) -> None:
-        self.worker.stop()
+        self._stop.set()
+        self.session.stop()
+        self._wake.set()
+        self._scanner.join(timeout=5.0)  # a planner call in flight ends with its own timeout
+        self.events.close()
 
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":
-            self.worker.put("/plan_step", self._pending, payload)
+            self._pending(payload)
 
-    # -- worker jobs -----------------------------------------------------------------
+    # -- callbacks: cheap, never a planner call -------------------------------------------
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
         self.session.start_plan(plan_id, prefix, steps)
+        self.events.write("plan", time.time(), plan_id=plan_id)
+        self._wake.set()
         self._publish_counts()
         self._parked = {k: v for k, v in self._parked.items() if k == plan_id}
         parked = self._parked.pop(plan_id, None)
@@ -66,41 +91,94 @@ class Explainer(JsonNode):
             self._parked[plan_id] = payload  # its /plan is on the way (or we were just restarted)
             return
         if repeat and (s.is_stale(plan_id) or index in s.cleared):
-            return  # a re-announcement sent while we were still computing: already answered
-        s.sync(plan_id, index, payload.get("record", ()))
-        clearance = s.clear(plan_id, index)
+            return  # a re-announcement that crossed our clearance: already answered
+        try:
+            clearance = s.pending(plan_id, index, payload.get("record", ()))
+        except messages.DuplicateMessage:
+            if repeat:
+                return  # cleared by the scan thread just now
+            raise
+        self._wake.set()  # the record may have restarted the scan
+        if clearance is not None:
+            self._publish(clearance)
+
+    def _update(self, payload: dict[str, Any]) -> None:
+        fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
+        self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; the rest of the plan is rescanned")
+        self._wake.set()
+        for clearance in self.session.ready():  # nothing left to scan: a waiting step need not wait
+            self._publish(clearance)
+        self._publish_counts()
+
+    # -- the scan thread ----------------------------------------------------------------
+    def _scan_loop(self) -> None:
+        while not self._stop.is_set():
+            self._wake.clear()
+            if not self.session.has_work():
+                self._wake.wait(1.0)
+                continue
+            self.guard("scan", self._scan_once)
+
+    def _scan_once(self) -> None:
+        stats = self.oracle.stats
+        calls, t0 = stats.planner_calls, time.time()
+        worked = self.session.work()
+        t1 = time.time()
+        calls = stats.planner_calls - calls
+        if calls:
+            self._busy_s += t1 - t0
+            self.diag.set("last_planner_work", f"{t0:.3f}-{t1:.3f} s (epoch), {calls} planner calls: {worked.what}")
+        self.events.write("work", t0, t1=round(t1, 4), planner_calls=calls, what=worked.what,
+                          plan_id=self.session.plan_id or "")
+        self._publish_counts()  # a planner failure is reported before the fallback it causes
+        for clearance in worked.clearances:
+            self._publish(clearance)
+
+    # -- publishing (either thread) ------------------------------------------------------------
+    def _publish(self, clearance: Clearance) -> None:
         expl = clearance.explanation
+        index, plan_id = clearance.index, clearance.plan_id
         if expl is not None:
             self.pub_explanation(expl.payload())
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self._publish_counts()
-        if expl is not None and not expl.minimal:
-            self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
-            self.diag.count("fallbacks")
-            self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
-
-    def _update(self, payload: dict[str, Any]) -> None:
-        fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))
-        self.get_logger().info(f"human learned {len(fresh)} change(s) elsewhere; remaining plan recomputed")
-        self._publish_counts()
+        self.events.write("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
+        with self._reporting:
+            self._publish_counts()
+            if expl is not None and not expl.minimal and clearance.message:
+                self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
+                self.diag.count("fallbacks")
+                self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")
 
     def _publish_counts(self) -> None:
+        with self._reporting:
+            self._count()
+
+    def _count(self) -> None:
         s = self.session
-        self.diag.counts["timeouts"] = s.timeouts
-        self.diag.set("planner_errors", s.planner_errors)
+        for key, now in (("timeouts", s.timeouts), ("planner_errors", s.planner_errors)):
+            if now > self._reported[key]:  # counted through Diagnostics, under its lock
+                self.diag.count(key, now - self._reported[key])
+                self._reported[key] = now
         self.diag.set("plan_id", s.plan_id or "")
         self.diag.set("known_changes", len(s.known))
-        if s.failure:
+        self.diag.set("scanned_steps", s.schedule.scanned)
+        self.diag.set("planner_calls", self.oracle.stats.planner_calls)
+        self.diag.set("planner_busy_s", f"{self._busy_s:.2f}")
+        if s.failure and s.failure != self._failure:  # once per failure: a fallback's report follows it
+            self._failure = s.failure
             self.diag.report(DiagnosticStatus.WARN, f"planner: {s.failure}")
         if s.broken:
             self.diag.report(DiagnosticStatus.ERROR, s.broken)
         self.diag.publish()
 
 
-def session_from_params(node: JsonNode, oracle: Oracle | None) -> Session:
-    """Declare the explainer's parameters on ``node`` (models, strategy, planner, phrases); return its Session."""
+def session_from_params(node: JsonNode, oracle: Oracle | None, log: Callable[[str, str], None]) -> Session:
+    """Declare the parameters every explainer node shares on ``node`` (models, strategy, planner, phrases).
+
+    Return the Session they describe; plansys2_bridge builds its own with it.
+    """
     d = demo_dir()
     rd = node.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
     rp = node.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
@@ -120,14 +198,13 @@ def session_from_params(node: JsonNode, oracle: Oracle | None) -> Session:
         phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
     robot, human = api.load_pair(rd, rp, hd, hp or None)
     narrator = Narrator(robot, api.load_phrases(phrases or None))
-    session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator,
-                      log=logger_of(node))
+    session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator, log=log)
     node.get_logger().info(f"strategy {strategy} ({mode}); {len(session.delta)} differences between models")
     return session
 
 
 def logger_of(node: JsonNode) -> Callable[[str, str], None]:
-    """Return log(level, message) for the Session: one call site per severity, as rclpy requires."""
+    """Return log(level, message) for a Session: one call site per severity, as rclpy requires."""
 
     def log(level: str, msg: str) -> None:
         logger = node.get_logger()

@@ -10,6 +10,10 @@ explained something, and whether that was late), so a listener can tell that
 no explanation was lost. Replans (a new executing_plan) keep what the human
 was told; failed actions are logged and counted.
 
+The session is anytime: e_k needs the scan only up to step k, and between
+PlanSys2's reports the worker scans ahead one step per job, so a report is
+never queued behind more than one step's planner work.
+
 Any plan valid in M^R is explained (PlanSys2's default planner is
 satisficing): /diagnostics says whether it is optimal and its cost gap.
 Reasoning stays in :class:`oeg_ros.protocol.session.Session` and
@@ -26,9 +30,9 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from oeg_ros.core.errors import PlanError, PlannerError
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.plansys2 import Event, Follower, NewPlan
+from oeg_ros.protocol.plansys2 import Event, Follower, NewPlan, quality_of
 from oeg_ros.ros.common import JsonNode, Worker, main_for
-from oeg_ros.ros.explainer import session_from_params
+from oeg_ros.ros.explainer import logger_of, session_from_params
 from oeg_ros.ros.plansys2 import (
     ACTION_EXECUTION_INFO,
     ACTION_EXECUTION_INFO_QOS,
@@ -47,7 +51,7 @@ class Plansys2Bridge(JsonNode):
         super().__init__("plansys2_bridge", **kwargs)
         plan_topic = self.param("executing_plan_topic", EXECUTING_PLAN, "PlanSys2's plan topic")
         info_topic = self.param("action_execution_info_topic", ACTION_EXECUTION_INFO, "PlanSys2's progress topic")
-        self.session = session_from_params(self, oracle)
+        self.session = session_from_params(self, oracle, logger_of(self))
         Plan, _, Info = msg_types()
         self.follower = Follower()
         self.pub_explanation = self.json_publisher("/explanation")
@@ -64,6 +68,7 @@ class Plansys2Bridge(JsonNode):
             self.worker.put("warm-up", self._warm_up)
 
     def close(self) -> None:
+        self.session.stop()  # a scan in progress stops at its next candidate check
         self.worker.stop()
 
     # -- callbacks: convert and hand over -----------------------------------------------
@@ -112,12 +117,23 @@ class Plansys2Bridge(JsonNode):
         self.get_logger().info(f"PlanSys2 plan {new.plan_id}: {len(new.steps)} steps after {len(new.prefix)} executed")
         s.start_plan(new.plan_id, new.prefix, new.steps)
         self._next = {new.plan_id: 0}  # only the current plan is ever delivered
-        self._report_quality()
         self._deliver(new.plan_id)
+        self._report_quality()
+        self.worker.put("scan", self._ahead, new.plan_id)
+
+    def _ahead(self, plan_id: str) -> None:
+        """Scan one more step while nothing is due (between PlanSys2's reports), so later e_k are ready sooner."""
+        s = self.session
+        if plan_id != s.plan_id or not s.has_work():
+            return
+        s.work()  # it clears only steps left waiting, and _deliver leaves none waiting
+        self._deliver(plan_id)
+        if s.has_work():
+            self.worker.put("scan", self._ahead, plan_id)  # behind whatever PlanSys2 reported meanwhile
 
     def _report_quality(self) -> None:
         try:
-            q = self.session.quality()
+            q = quality_of(self.session)
         except (PlannerError, PlanError) as err:
             self.diag.set("plan_optimal", "unknown")
             self.get_logger().warning(f"cannot tell whether the plan is optimal: {err}")
