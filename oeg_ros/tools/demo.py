@@ -253,8 +253,13 @@ def run(args: argparse.Namespace) -> int:
         print("oeg demo: error: the mock human ended without a summary", file=sys.stderr)
         return Exit.FAILURE
     events = demo.events()
-    print(StepClock.from_events(events).figures().line(), flush=True)
-    if args.timeline:
+    if args.executor == "plansys2":
+        # The step clock and the timeline are the oeg executor's (PlanSys2 keeps no such log).
+        if args.timeline:
+            print("oeg demo: --timeline is not drawn with --executor plansys2", file=sys.stderr)
+    else:
+        print(StepClock.from_events(events).figures().line(), flush=True)
+    if args.timeline and args.executor != "plansys2":
         from oeg_ros.tools.timeline import breakdown, draw
 
         png = Path(args.timeline)
