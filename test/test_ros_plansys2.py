@@ -77,7 +77,7 @@ def run(nodes: Nodes, rec: Plansys2Recorder, files: dict[str, str], tmp: Path, p
     # Bridge, mock human and the recorder listen before PlanSys2 starts; it waits for nothing else.
     nodes.start("plansys2_executor_sim", **models, plan_file=str(tmp / "robot.plan"), min_subscribers=3, **sim)
     rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the mock human's summary")
-    rec.spin_until(lambda: "late" in rec.diag.get("plansys2_bridge", {}), 10.0, "the bridge's diagnostics")
+    rec.spin_until(lambda: "plan_optimal" in rec.diag.get("plansys2_bridge", {}), 10.0, "the bridge's diagnostics")
     [summary] = rec.summaries()
     return summary
 
@@ -122,6 +122,7 @@ def test_with_steps_that_take_no_time_late_explanations_are_counted_and_none_is_
     late = [e for e in said if e.get("late")]
     assert late, "with 0 s steps the scan cannot keep up, yet no explanation was flagged late"
     assert [s.get("late") for s in given] == [bool(e.get("late")) for e in said]
+    rec.spin_until(lambda: rec.diag["plansys2_bridge"].get("late") == str(len(late)), 10.0, "the late count")
     diag = rec.diag["plansys2_bridge"]
     assert int(diag["late"]) == len(late) == summary["late"]
     assert summary["explanations"] == len(said)

@@ -144,6 +144,7 @@ class Plansys2Bridge(JsonNode):
         self.diag.set("plan_optimal", str(q.optimal).lower())
         self.diag.set("plan_cost", q.cost)
         self.diag.set("cost_gap", q.gap)
+        self.diag.publish()
         if not q.optimal:
             text = f"plan {self.session.plan_id} is not optimal in M^R: cost {q.cost}, optimum {q.optimal_cost}"
             self.get_logger().info(text + "; the planner's own waste is not explained")
