@@ -16,6 +16,9 @@
   <!-- plansys2_bridge and source:=plansys2 only: PlanSys2's own messages (./dev builds a copy into .venv) -->
   <exec_depend>plansys2_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-aiohttp</exec_depend>
+  <!-- display speak:=true: espeak-ng -->
+  <exec_depend>espeak-ng</exec_depend>
   <!-- unified-planning, up-fast-downward and up-symk come from PyPI (see requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -61,3 +61,12 @@ plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its t
     fail_at_step: -1            # fail this step of the first plan, then replan
     min_subscribers: 0          # start once action_execution_info has this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
+
+display:
+  ros__parameters:
+    host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)
+    port: 8040                  # http://127.0.0.1:8040/ (0: any free port, logged)
+    hold_s: 5.0                 # longest wait to show a running step before its explanation arrived
+    speak: false                # say each explanation (and answer) with espeak-ng
+    speech_output: auto         # auto, audio or wav (auto: WAV files when there is no audio device)
+    speech_dir: ""              # folder of the WAV files; empty: <tmp>/oeg_ros_speech

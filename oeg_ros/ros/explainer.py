@@ -28,7 +28,7 @@ from oeg_ros.core.explicability import MODES
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
-from oeg_ros.protocol import messages
+from oeg_ros.protocol import answers, messages
 from oeg_ros.protocol.session import NODE_STRATEGIES, Clearance, Session
 from oeg_ros.protocol.timing import EventLog
 from oeg_ros.resources import demo_dir
@@ -56,6 +56,7 @@ class Explainer(JsonNode):
         self.json_subscription("/plan", self._plan)
         self.json_subscription("/plan_step", self.on_step)
         self.json_subscription("/human_model/update", self._update)
+        self.json_subscription("/human/question", self._question)
         self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
         self._scanner.start()
 
@@ -101,6 +102,11 @@ class Explainer(JsonNode):
         self._wake.set()  # the record may have restarted the scan
         if clearance is not None:
             self._publish(clearance)
+
+    def _question(self, payload: dict[str, Any]) -> None:
+        """Answer "Why?" on /explanation (kind answer): from the schedule as it stands, no planner call."""
+        self.pub_explanation(answers.answer(self.session, payload["plan_id"], payload["step"]).payload())
+        self.diag.count("answers")
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))

@@ -19,7 +19,7 @@ from oeg_ros.core.explicability import MODES
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.observer import Observer, summary_line
+from oeg_ros.protocol.observer import Observer, prediction_line, summary_line
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
 from oeg_ros.ros.mock_human_plansys2 import Plansys2Watch
@@ -87,6 +87,9 @@ class MockHuman(JsonNode):
         self._plans[plan_id] = payload
 
     def _explanation(self, payload: dict[str, Any]) -> None:
+        if messages.is_answer(payload):
+            self.say(f"  ?? {payload['sentence']}")  # an answer to a "Why?": it teaches nothing new
+            return
         changes = messages.changes_from_json(payload["changes"])
         self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, payload,
                               late=bool(payload.get("late")))
@@ -124,6 +127,12 @@ class MockHuman(JsonNode):
                 self.get_logger().warning(f"cannot judge step {index}: {err}")
             self.pub_feedback({"kind": "verdict", "plan_id": plan_id, "step": payload["step"],
                                "explicable": verdict})
+            if step is not None:
+                try:
+                    obs.predict(plan_id, index)  # the human-study measure, after the verdict is out
+                except PlannerError as err:
+                    obs.could_not_predict()
+                    self.get_logger().warning(f"cannot predict the plan at step {index}: {err}")
             what = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}[verdict]
             text = step.text() if step is not None else "done"
             self.say(f"  {index:>3}. {text:<48} human: {what}")
@@ -133,6 +142,7 @@ class MockHuman(JsonNode):
             summary = obs.summary()
             self.summaries.append(summary)
             self.pub_feedback(summary)
+            self.say(prediction_line(summary))  # before the summary line, which ends the demo
             self.say(summary_line(summary))
 
     def _await(self, done: Callable[[], bool], topic: str, wait: float, *more: str) -> None:
