@@ -199,7 +199,8 @@ def test_plansys2_simple_example_with_a_human_model_edit(human: str) -> None:
 def test_narration_says_when_a_condition_must_hold() -> None:
     robot, human = simple("no_over_all")
     change = delta(robot, human)[0]
-    phrases = Phrases(predicates={"battery_full": "the battery is charged"})
+    phrases = Phrases(actions={"move": "move", "charge": "charge"},
+                      predicates={"battery_full": "the battery is charged"})
     text = Narrator(robot, phrases).sentence([change], Step("askcharge", ("leia", "entrance", "chargingroom")))
     assert "I can only move while the battery is charged" in text
     start = Change(Feature(Kind.PRECONDITION, "move", ("battery_full", "?r"), time=AT_START), "add")
