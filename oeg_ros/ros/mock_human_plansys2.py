@@ -31,6 +31,8 @@ from oeg_ros.ros.plansys2 import (
     report_of,
 )
 
+MAX_HANDLED = 20000  # explainer statuses kept (steps of the current and newer plans)
+
 
 class Watcher(Protocol):
     """What the watch needs of the mock human node (kept apart so the two modules do not import each other)."""
@@ -75,6 +77,7 @@ class Plansys2Watch:
             cost = 0  # an action the human model lacks: the judge will say so; the cost is for the transcript
         # Only the newest plan's steps are kept: memory stays bounded over many replans.
         self.steps = {new.plan_id: new.steps}
+        self._prune()
         self.node.worker.put("/plan", self.node._plan, messages.plan_payload(new.plan_id, new.steps, cost, new.prefix))
 
     def on_info(self, msg: Any) -> None:
@@ -86,9 +89,20 @@ class Plansys2Watch:
 
     # -- worker jobs --------------------------------------------------------------------------
     def _status(self, payload: dict[str, Any]) -> None:
-        if payload["plan_id"] in self.steps:
-            self.handled[(payload["plan_id"], payload["index"])] = payload
-        self.handled = {k: v for k, v in self.handled.items() if k[0] in self.steps}
+        # The explainer's word may come before PlanSys2's plan reaches us (two publishers, no order
+        # between them): keep it unless it is about a plan already replaced.
+        current = self.follower.plan_id
+        if current is not None and messages.is_older(payload["plan_id"], current):
+            return
+        self.handled[(payload["plan_id"], payload["index"])] = payload
+        self._prune()
+
+    def _prune(self) -> None:
+        current = self.follower.plan_id
+        if current is not None:
+            self.handled = {k: v for k, v in self.handled.items() if not messages.is_older(k[0], current)}
+        while len(self.handled) > MAX_HANDLED:  # bounded even if plans never finish
+            del self.handled[next(iter(self.handled))]
 
     def _explained(self, plan_id: str, index: int) -> bool:
         status = self.handled.get((plan_id, index))
