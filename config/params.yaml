@@ -62,6 +62,12 @@ plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its t
     min_subscribers: 0          # start once action_execution_info has this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
 
+recorder:
+  ros__parameters:
+    file: ""                    # MCAP file to write (required); oeg replay FILE prints its transcript
+    diagnostics: true           # also record /diagnostics
+    stop_on_summary: false      # finish the file and exit once the mock human's summary is recorded
+
 display:
   ros__parameters:
     host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)
