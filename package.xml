@@ -14,6 +14,9 @@
   <exec_depend>python3-jsonschema</exec_depend>
   <exec_depend>python3-fastjsonschema</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- plansys2_bridge and source:=plansys2 only: PlanSys2's own messages (./dev builds a copy into .venv) -->
+  <exec_depend>plansys2_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-aiohttp</exec_depend>
   <!-- display speak:=true: espeak-ng -->
   <exec_depend>espeak-ng</exec_depend>

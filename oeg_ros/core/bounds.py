@@ -42,6 +42,8 @@ def relaxes(m0: Model, m: Model) -> bool:
         a0 = relaxed.get(a.name)
         if a0 is None or a0.params != a.params:
             return False
+        if a0.never and not a.never:
+            return False  # a durative action m0 can never run is no relaxation of one m can
         if not (a0.pre <= a.pre and a0.add >= a.add and a0.cost <= a.cost):
             return False
         # A delete the action adds back changes nothing (deletes first, then adds).

@@ -46,6 +46,7 @@ class Tally:
     explanations: int = 0
     plans: int = 0
     surprises: int = 0
+    late: int = 0  # explanations that arrived after their step had started
     surprised_at: list[dict[str, Any]] = field(default_factory=list)  # the first SURPRISES_LISTED
     shares: list[float | None] = field(default_factory=list)  # the human-study measure, per step
 
@@ -56,8 +57,14 @@ SURPRISES_LISTED = 100  # the summary names this many surprising steps, and coun
 class Observer:
     """The human model plus what it was told; judges each step as it is executed."""
 
-    def __init__(self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST, follow: str = "") -> None:
+    def __init__(
+        self, human: Model, oracle: Oracle, mode: Mode | str = Mode.TIE_ROBUST, follow: str = "",
+        robot: Model | None = None,
+    ) -> None:
         self.human, self.oracle, self.mode = human, oracle, Mode(mode)
+        # M^R, for its regrets: a plan that is not optimal there (another executor's) is
+        # judged per docs/semantics.md; without it every plan is taken to be optimal in M^R.
+        self.robot = robot
         self.changes: set[Change] = set()  # everything it knows now
         self.told: set[Change] = set()  # what explanations told it
         self.model = human
@@ -130,7 +137,7 @@ class Observer:
             del self.offered[old]
         self.offered.pop(plan_id)
         self.heard, self.judged, self.summarized = set(), set(), False
-        self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode)
+        self._judge = Judge(self.oracle, self.prefix + self.steps, self.mode, robot=self.robot)
         self.tally.plans += 1
         # Held for a plan before this one, or never received (a late joiner's history): heard already.
         return self._take(lambda key: key[0] != plan_id and key[0] not in self.offered)
@@ -140,8 +147,10 @@ class Observer:
             self.tracker.check_followed(plan_id)
             raise StaleMessage(f"message for plan {plan_id}, not the current plan {self.plan_id}")
 
-    def receive(self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None) -> None:
-        """Hold one explanation until its step comes (see :meth:`due`)."""
+    def receive(
+        self, plan_id: str, index: int, changes: Sequence[Change], note: Any = None, late: bool = False
+    ) -> None:
+        """Hold one explanation until its step comes (see :meth:`due`); ``late``: sent after its step started."""
         key = (plan_id, index, tuple(sorted(c.key for c in changes)))
         self.tracker.check_followed(plan_id)
         if self.is_stale(plan_id):
@@ -159,6 +168,7 @@ class Observer:
         while len(self.held) > HELD_LIMIT:
             self.held.popitem(last=False)
             self._evicted += 1
+        self.tally.late += int(late)
 
     def due(self, plan_id: str, index: int) -> list[Any]:
         """Apply the held explanations of this plan up to step ``index``; return their notes in order.
@@ -269,6 +279,7 @@ class Observer:
             "surprises": t.surprises,
             "surprised_at": [{k: v for k, v in s.items() if k != "plan_id"} for s in t.surprised_at],
             "plans": t.plans,
+            **({"late": t.late} if t.late else {}),
             "predicted_share": overall(t.shares),
             "predicted_shares": list(t.shares)[-10000:],
         }
@@ -277,9 +288,10 @@ class Observer:
 def summary_line(summary: dict[str, Any]) -> str:
     """Return the closing line of the demo (its format is relied upon)."""
     s = summary
+    late = f" late={s['late']}" if "late" in s else ""
     return (
         f"summary: steps={s['steps']} explanations={s['explanations']} "
-        f"features={s['features']} surprises={s['surprises']}"
+        f"features={s['features']} surprises={s['surprises']}{late}"
     )
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,31 +48,12 @@ class Explainer(JsonNode):
 
     def configure(self) -> None:
         """Read the parameters and both models; open the topics this node publishes."""
-        d = demo_dir()
-        rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
-        rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
-        hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
-        hp = self.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
-        strategy = self.param("strategy", "oeg", f"one of {', '.join(NODE_STRATEGIES)}")
-        mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
-        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
-        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
-        phrases = self.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
-                             "auto: the demo's phrases on the demo robot model, else generic")
         follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
                             "run of the first plan adopted; '*': any run, the latest plan takes over")
         timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
                               "(empty: off; `oeg demo --timeline` draws them)")
-        if mode not in MODES:
-            raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
-        if phrases == "auto":
-            demo = Path(rd).resolve() == (d / "demo_robot_domain.pddl").resolve()
-            phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
-        robot, human = api.load_pair(rd, rp, hd, hp or None)
-        narrator = Narrator(robot, api.load_phrases(phrases or None))
-        self.oracle = self._given_oracle or api.make_oracle(planner, timeout)
-        self.session = Session(robot, human, self.oracle, strategy, mode, narrator, log=self._log, follow=follow)
-        self.get_logger().info(f"strategy {strategy} ({mode}); {len(self.session.delta)} differences between models")
+        self.session = session_from_params(self, self._given_oracle, logger_of(self), follow=follow)
+        self.oracle = self.session.oracle
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
         self.events = EventLog(timeline or None, "explainer")
@@ -113,16 +95,6 @@ class Explainer(JsonNode):
     def _event(self, kind: str, t: float, **fields: Any) -> None:
         if self.events is not None:
             self.events.write(kind, t, **fields)
-
-    def _log(self, level: str, msg: str) -> None:
-        # One call site per severity: rclpy refuses to change a call site's severity.
-        log = self.get_logger()
-        if level == "error":
-            log.error(msg)
-        elif level == "warn":
-            log.warning(msg)
-        else:
-            log.info(msg)
 
     def on_step(self, payload: dict[str, Any]) -> None:
         if payload["status"] == "PENDING":
@@ -244,6 +216,53 @@ class Explainer(JsonNode):
         if s.broken:
             self.diag.report(DiagnosticStatus.ERROR, s.broken)
         self.diag.publish()
+
+
+def session_from_params(
+    node: JsonNode, oracle: Oracle | None, log: Callable[[str, str], None], follow: str = ""
+) -> Session:
+    """Declare the parameters every explainer node shares on ``node`` (models, strategy, planner, phrases).
+
+    Return the Session they describe; plansys2_bridge builds its own with it.
+    """
+    d = demo_dir()
+    rd = node.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
+    rp = node.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
+    hd = node.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
+    hp = node.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
+    strategy = node.param("strategy", "oeg", f"one of {', '.join(NODE_STRATEGIES)}")
+    mode = node.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
+    planner = node.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
+    timeout = node.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
+    phrases = node.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
+                         "auto: the demo's phrases on the demo robot model, else generic")
+    if mode not in MODES:
+        raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
+    if phrases == "auto":
+        demos = [(d / f).resolve() for f in ("demo_robot_domain.pddl", "demo_temporal_robot_domain.pddl")]
+        demo = Path(rd).resolve() in demos
+        phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
+    robot, human = api.load_pair(rd, rp, hd, hp or None)
+    narrator = Narrator(robot, api.load_phrases(phrases or None))
+    session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator, log=log,
+                      follow=follow)
+    node.get_logger().info(f"strategy {strategy} ({mode}); {len(session.delta)} differences between models")
+    return session
+
+
+def logger_of(node: JsonNode) -> Callable[[str, str], None]:
+    """Return log(level, message) for a Session: one call site per severity, as rclpy requires."""
+
+    def log(level: str, msg: str) -> None:
+        logger = node.get_logger()
+        if level == "error":
+            logger.error(msg)
+        elif level == "warn":
+            logger.warning(msg)
+        else:
+            logger.info(msg)
+
+    return log
 
 
 def main(argv: list[str] | None = None) -> int:

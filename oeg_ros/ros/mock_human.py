@@ -22,7 +22,9 @@ from oeg_ros.protocol import messages, transcript
 from oeg_ros.protocol.observer import Observer, prediction_line, summary_line
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
+from oeg_ros.ros.mock_human_plansys2 import Plansys2Watch
 
+SOURCES = ("oeg", "plansys2")
 PLAN_WAIT_S = 2.0  # a /plan overtaken by its steps is already queued or about to be taken
 
 
@@ -55,8 +57,14 @@ class MockHuman(JsonNode):
                                            "explanation the executor says was given for a step)")
         if mode not in MODES:
             raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
-        human = api.load_pair(rd, rp, hd, hp or None)[1]
-        self.observer = Observer(human, self._given_oracle or api.make_oracle(planner, timeout), mode, follow)
+        self.source = self.param("source", "oeg", "whose executor to watch: oeg (rover_executor's /plan, "
+                                 "/plan_step) or plansys2 (PlanSys2's executing_plan, action_execution_info)")
+        if self.source not in SOURCES:
+            raise UsageError(f"source must be one of {', '.join(SOURCES)}, not {self.source!r}")
+        robot, human = api.load_pair(rd, rp, hd, hp or None)
+        # PlanSys2's plans need not be optimal in M^R: judge them with the robot's regrets.
+        self.observer = Observer(human, self._given_oracle or api.make_oracle(planner, timeout), mode, follow,
+                                 robot=robot if self.source == "plansys2" else None)
         self.pub_feedback = self.json_publisher("/human/feedback")
 
     def activate(self) -> None:
@@ -66,8 +74,11 @@ class MockHuman(JsonNode):
         worker = self.worker = Worker(self, "mock-human-worker")
         # /explanation first: when both are ready, an explanation is taken before the step it precedes.
         self.json_subscription("/explanation", lambda p: worker.put("/explanation", self._explanation, p))
-        self.json_subscription("/plan", lambda p: worker.put("/plan", self._plan, p))
-        self.json_subscription("/plan_step", self.on_step)
+        if self.source == "plansys2":
+            self.plansys2 = Plansys2Watch(self)
+        else:
+            self.json_subscription("/plan", lambda p: worker.put("/plan", self._plan, p))
+            self.json_subscription("/plan_step", self.on_step)
         self.json_subscription("/human_model/update", lambda p: worker.put("/human_model/update", self._update, p))
 
     def close(self) -> None:
@@ -103,7 +114,8 @@ class MockHuman(JsonNode):
         changes = messages.changes_from_json(payload["changes"])
         note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
         try:
-            self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, note)
+            self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, note,
+                                  late=bool(payload.get("late")))
         finally:
             self._count_evicted()
 
@@ -158,8 +170,8 @@ class MockHuman(JsonNode):
             self.say(prediction_line(summary))  # before the summary line, which ends the demo
             self.say(summary_line(summary))
 
-    def _await(self, done: Callable[[], bool], topic: str, wait: float) -> None:
-        """Run jobs of ``topic`` out of turn until ``done()`` (bounded); the others keep their order."""
+    def _await(self, done: Callable[[], bool], topic: str, wait: float, *more: str) -> None:
+        """Run jobs of ``topic`` (and ``more``) out of turn until ``done()`` (bounded); the others keep their order."""
         worker = self.worker
         assert worker is not None  # jobs run on it, so it exists
         deadline = time.monotonic() + wait
@@ -168,7 +180,7 @@ class MockHuman(JsonNode):
             job = worker.get(timeout=max(0.0, deadline - time.monotonic()))
             if job is None:
                 break
-            if job[0] == topic:
+            if job[0] == topic or job[0] in more:
                 self.guard(job[0], job[1], *job[2])
             else:
                 held.append(job)

@@ -59,7 +59,8 @@ def cmd_explain(args: argparse.Namespace) -> int:
     try:
         oracle = api.make_oracle(args.planner, args.timeout, args.jobs, pool=pool)
         say(f"explaining with {args.strategy} ({args.explicability}), planner {args.planner}")
-        run = api.explain(robot, human, args.strategy, oracle, plan, args.explicability, progress=say)
+        run = api.explain(robot, human, args.strategy, oracle, plan, args.explicability, progress=say,
+                          allow_suboptimal=args.allow_suboptimal)
     finally:
         if pool is not None:
             pool.close()
@@ -82,7 +83,8 @@ def cmd_features(args: argparse.Namespace) -> int:
         for c in changes:
             j = c.to_json()
             tag = "  (vacuous: never needed)" if is_vacuous(c, robot, human) else ""
-            print(f"{j['change']:>6} {j['kind']:<22} {j['action'] or '-':<24} {j['atom'] or j.get('value')}{tag}")
+            when = f" [{j['time']}]" if "time" in j else ""
+            print(f"{j['change']:>6} {j['kind']:<22} {j['action'] or '-':<24} {j['atom'] or j.get('value')}{when}{tag}")
         print(f"{len(changes)} differences")
     return Exit.OK
 
@@ -111,6 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--plan", help="robot plan (IPC format); default: an optimal plan of M^R")
     ex.add_argument("--strategy", choices=STRATEGIES, default="oeg")
     ex.add_argument("--explicability", choices=MODES, default=MODES[0])
+    ex.add_argument("--allow-suboptimal", action="store_true",
+                    help="accept a --plan that is valid but not optimal in M^R; the robot's own waste is "
+                         "not explained (regret, docs/semantics.md)")
     ex.add_argument("--phrases", help="YAML narration phrases")
     ex.add_argument("--json", action="store_true", help="print exactly one JSON object")
     ex.add_argument("--quiet", action="store_true", help="no progress on stderr")
