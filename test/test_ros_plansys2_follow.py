@@ -11,6 +11,7 @@ import pytest
 from oeg_ros.core.model import Step
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.plansys2 import Follower, Item, Status, parse_action, plan_steps
+from oeg_ros.protocol.tracking import is_older
 
 ROOT = Path(__file__).resolve().parent.parent
 # Type hashes (RIHS01) that rosidl computes from PlanSys2's own plansys2_msgs/msg/*.msg of branch jazzy-devel
@@ -73,7 +74,7 @@ def test_a_new_plan_after_a_failure_carries_what_succeeded_as_its_prefix() -> No
     second = f.plan([Item(0.0, "(patrol r2d2 bedroom)", 5.0)])
     assert second is not None and second.plan_id == "plansys2-2"
     assert second.prefix == (Step("move", ("r2d2", "kitchen", "bedroom")),)
-    assert messages.is_older(first.plan_id, second.plan_id)
+    assert is_older(first.plan_id, second.plan_id)
     # Reports about the old plan change nothing now; an empty plan means the executor stopped.
     assert f.report(ids[0], "move", ["r2d2", "kitchen", "bedroom"], Status.SUCCEEDED) == []
     assert f.started(first.plan_id, 0)

@@ -73,12 +73,15 @@ class SimulatedPlansys2Executor(JsonNode):
         self._thread = threading.Thread(target=self._mission_guarded, name="mission", daemon=True)
         self.create_timer(1.0, self._publish_infos)  # PlanSys2's executor reports once a second
 
-    def start(self) -> None:
-        self._thread.start()
+    def activate(self) -> None:
+        """Start the mission (lifecycle activate; main_for brings the node up unless autostart is false)."""
+        if not self._thread.is_alive() and not self.done.is_set():
+            self._thread.start()
 
     def close(self) -> None:
         self._stop.set()
-        self._thread.join(timeout=5.0)
+        if self._thread.is_alive():
+            self._thread.join(timeout=5.0)
 
     # -- what PlanSys2 publishes ------------------------------------------------------------
     def _items(self, steps: tuple[Step, ...]) -> list[Item]:
