@@ -200,11 +200,15 @@ def stand_ins(share: Path) -> dict[str, types.ModuleType]:
 
 
 def declared_parameters(node: str) -> set[str]:
-    """Return the names a node declares with ``self.param("name", ...)``, read from its source."""
+    """Return the names a node declares with ``.param("name", ...)``, read from its source and common.py.
+
+    common.py declares what every node has (``autostart``, in main_for).
+    """
     source = ROOT / "oeg_ros" / "ros" / f"{'executor' if node == 'rover_executor' else node}.py"
     assert source.is_file(), source
     names = set()
-    for call in ast.walk(ast.parse(source.read_text())):
+    text = source.read_text() + "\n" + (ROOT / "oeg_ros" / "ros" / "common.py").read_text()
+    for call in ast.walk(ast.parse(text)):
         if (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute) and call.func.attr == "param"
                 and call.args and isinstance(call.args[0], ast.Constant)):
             names.add(call.args[0].value)

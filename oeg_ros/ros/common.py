@@ -285,6 +285,24 @@ class Worker:
             self.node.guard(topic, fn, *args)
 
 
+def run_mission(node: Any, mission: Callable[[], None], stop: threading.Event, done: threading.Event) -> None:
+    """Run an executor's mission thread: a failure is logged once and makes the process exit 1.
+
+    An error after ``stop`` was set is the context shutting down mid-publish: the mission ends quietly.
+    """
+    try:
+        mission()
+    except OegError as err:
+        node.get_logger().error(f"mission aborted: {err}")
+        node.exit_code = 1
+    except Exception as err:  # noqa: BLE001 - see above
+        if not stop.is_set():
+            node.get_logger().error(f"mission aborted: {type(err).__name__}: {err}")
+            node.exit_code = 1
+    finally:
+        done.set()
+
+
 def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None = None) -> int:
     """Run one node until shutdown; bad parameters give one error line and a non-zero exit."""
     try:

@@ -20,7 +20,7 @@ import time
 from typing import Any
 
 from oeg_ros import api
-from oeg_ros.core.errors import MessageError, OegError, UsageError
+from oeg_ros.core.errors import MessageError, UsageError
 from oeg_ros.core.model import Step, read_plan
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
@@ -28,7 +28,7 @@ from oeg_ros.protocol import messages
 from oeg_ros.protocol.receipts import Receipts
 from oeg_ros.protocol.timing import EventLog, StepClock
 from oeg_ros.resources import demo_dir
-from oeg_ros.ros.common import JsonNode, main_for
+from oeg_ros.ros.common import JsonNode, main_for, run_mission
 
 
 class RoverExecutor(JsonNode):
@@ -217,17 +217,7 @@ class RoverExecutor(JsonNode):
                                       "and /plan (or no explainer yet); starting")
 
     def _mission_guarded(self) -> None:
-        try:
-            self._mission()
-        except OegError as err:
-            self.get_logger().error(f"mission aborted: {err}")
-            self.exit_code = 1
-        except Exception as err:  # noqa: BLE001 - a context shut down mid-publish ends the mission quietly
-            if not self._stop.is_set():
-                self.get_logger().error(f"mission aborted: {type(err).__name__}: {err}")
-                self.exit_code = 1
-        finally:
-            self.done.set()
+        run_mission(self, self._mission, self._stop, self.done)
 
     def _mission(self) -> None:
         state = self.robot.init

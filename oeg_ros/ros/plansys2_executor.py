@@ -21,13 +21,13 @@ from typing import Any
 from builtin_interfaces.msg import Duration, Time
 
 from oeg_ros import api
-from oeg_ros.core.errors import OegError, UsageError
+from oeg_ros.core.errors import UsageError
 from oeg_ros.core.model import Step, read_plan
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.plansys2 import Item, Status
 from oeg_ros.resources import demo_dir
-from oeg_ros.ros.common import JsonNode, main_for
+from oeg_ros.ros.common import JsonNode, main_for, run_mission
 from oeg_ros.ros.plansys2 import (
     ACTION_EXECUTION_INFO,
     ACTION_EXECUTION_INFO_QOS,
@@ -122,17 +122,7 @@ class SimulatedPlansys2Executor(JsonNode):
             pass
 
     def _mission_guarded(self) -> None:
-        try:
-            self._mission()
-        except OegError as err:
-            self.get_logger().error(f"mission aborted: {err}")
-            self.exit_code = 1
-        except Exception as err:  # noqa: BLE001 - a context shut down mid-publish ends the mission quietly
-            if not self._stop.is_set():
-                self.get_logger().error(f"mission aborted: {type(err).__name__}: {err}")
-                self.exit_code = 1
-        finally:
-            self.done.set()
+        run_mission(self, self._mission, self._stop, self.done)
 
     def _mission(self) -> None:
         state = self.robot.init
