@@ -25,6 +25,7 @@ from typing import Any
 from oeg_ros.core.features import Change
 from oeg_ros.core.model import Step
 from oeg_ros.protocol.messages import MessageError, changes_json, step_json
+from oeg_ros.protocol.schedule import Schedule
 from oeg_ros.protocol.session import Session
 
 
@@ -99,22 +100,12 @@ def _answer(state: Session, plan_id: str, index: int) -> Answer:
                     "told you by then, it is what you would do too.")
 
 
-def _planned(schedule: Any, index: int) -> tuple[Change, ...] | None:
-    """Return what is scheduled before step ``index``, or None when that is not decided yet.
-
-    Reads both forms of the explainer's schedule: a mapping computed up front
-    (None after a planner failure), and an anytime schedule that decides
-    steps in order (``decided(i)`` and ``at(i)``).
-    """
-    if schedule is None:
+def _planned(schedule: Schedule, index: int) -> tuple[Change, ...] | None:
+    """Return what is scheduled before step ``index``, or None when the scan has not decided it yet."""
+    if not schedule.decided(index):
         return None
-    decided = getattr(schedule, "decided", None)
-    if decided is not None:
-        if not decided(index):
-            return None
-        part = schedule.at(index)
-        return tuple(part.changes) if part is not None else ()
-    return tuple(schedule.get(index, ()))
+    part = schedule.at(index)
+    return tuple(part.changes) if part is not None else ()
 
 
 def _tail(sentence: str) -> str:
