@@ -81,6 +81,52 @@ def test_direct_and_unified_planning_agree_on_rover_problems(rovers: Path) -> No
     assert direct.fallbacks == 0
 
 
+@pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded], ids=lambda s: s.name)
+def test_a_bounded_search_returns_the_known_plan_when_nothing_is_cheaper(scenario: Any, search: Search) -> None:
+    direct = DirectBackend(_never, searches=(search,))
+    checked = 0
+    for name in sorted(SCENARIOS):
+        for model, state in _states(scenario(name)):
+            want = reference_backend(model, state)
+            if want.status is not Status.SOLVED or not want.plan:
+                continue
+            assert want.cost is not None
+            got = direct(model, state, 60, (want.cost, want.plan))
+            assert (got.status, got.cost, got.plan) == (Status.SOLVED, want.cost, want.plan), name
+            assert f"(bound {want.cost})" in got.message
+            checked += 1
+    assert checked >= 5
+
+
+@pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded], ids=lambda s: s.name)
+def test_a_bounded_search_finds_the_optimum_below_a_dearer_known_plan(scenario: Any, search: Search) -> None:
+    # The robot's plan in the human's model is a valid plan there, and often
+    # a dearer one: exactly the upper bound the oracle hands to a call.
+    direct = DirectBackend(_never, searches=(search,))
+    cheaper = 0
+    for name in sorted(SCENARIOS):
+        pair = scenario(name)
+        plan = pair.plan or reference_backend(pair.robot, pair.robot.init).plan or ()
+        v = validate(pair.human, plan, pair.human.init)
+        want = reference_backend(pair.human, pair.human.init)
+        if not v.valid or want.cost is None or want.cost >= v.cost:
+            continue
+        got = direct(pair.human, pair.human.init, 60, (v.cost, tuple(plan)))
+        assert (got.status, got.cost) == (Status.SOLVED, want.cost), name
+        assert got.plan is not None and validate(pair.human, got.plan, pair.human.init).cost == want.cost
+        cheaper += 1
+    assert cheaper >= 1
+
+
+def test_the_bound_goes_to_symbolic_searches_only() -> None:
+    by_name = {s.name: s for s in PORTFOLIO}
+    assert by_name["sym-bd"].command(26) == "sym_bd(bound=26)"
+    assert by_name["sym-fw"].command(None) == "sym_fw()"
+    # Fast Downward's A* bounds g, not f: given a bound it would search every state below it.
+    astar = by_name["astar-lmcut-ss"]
+    assert astar.command(26) == astar.config
+
+
 def test_relaxed_unreachable_goal_is_unsolvable_without_a_search(scenario: Any) -> None:
     pair = scenario("unsolvable")
     model = pair.human if not reference_backend(pair.human, pair.human.init).solvable else pair.robot
@@ -203,12 +249,13 @@ def test_duplicate_transitions_are_merged_and_irrelevant_facts_dropped(rovers: P
 def test_after_a_hard_call_the_winning_search_starts_alone_on_that_model() -> None:
     direct = DirectBackend(_never)
     key = ("model",)
-    assert direct._delays(key) == {"sym-fw": 2.0}  # first call: the default portfolio
+    default = ({"sym-fw": 2.0}, {"astar-lmcut-ss": 2.0})  # A* hands its core to forward search
+    assert direct._schedule(key) == default  # first call: the default portfolio
     direct._learn(key, "sym-fw", 1.0)
-    assert direct._delays(key) == {"sym-fw": 2.0}  # a cheap call teaches nothing
+    assert direct._schedule(key) == default  # a cheap call teaches nothing
     direct._learn(key, "sym-fw", 40.0)
-    assert direct._delays(key) == {"astar-lmcut-ss": 40.0, "sym-bd": 40.0, "sym-fw": 0.0}
-    assert direct._delays(("other",)) == {"sym-fw": 2.0}
+    assert direct._schedule(key) == ({"astar-lmcut-ss": 40.0, "sym-bd": 40.0, "sym-fw": 0.0}, {})
+    assert direct._schedule(("other",)) == default
     assert direct.wins == {"sym-fw": 2}
 
 
@@ -253,3 +300,48 @@ def test_searches_die_with_the_process_that_started_them(tmp_path: Path) -> None
             break
         time.sleep(0.05)
     assert searches() == []
+
+
+def test_a_search_with_a_stop_time_gives_its_core_to_the_others_but_never_stops_last(tmp_path: Path) -> None:
+    import threading
+    import time
+
+    assert BIN is not None
+    model = counter_model(24)  # hard for every search: nothing answers within these budgets
+    task = ground(model, model.init)
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    astar, fw = PORTFOLIO[0], Search("fw-direct", "sym_fw()")  # both read the direct task: no translator wait
+    seen: list[set[str]] = []
+
+    def running() -> set[str]:
+        names = set()
+        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+            try:
+                text = cmdline.read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            if str(scratch) in text and "downward" in text:
+                names.add("astar" if "astar(" in text else "fw")
+        return names
+
+    def watch() -> None:
+        end = time.monotonic() + 2.0  # the portfolio runs 2.5 s
+        while time.monotonic() < end:
+            seen.append(running())
+            time.sleep(0.05)
+
+    old = tempfile.tempdir
+    tempfile.tempdir = str(scratch)
+    try:
+        watcher = threading.Thread(target=watch)
+        watcher.start()
+        status, _, _, _ = run_portfolio(to_sas(task), None, (astar, fw), 2.5, BIN, stops={astar.name: 0.5})
+        watcher.join()
+        # Alone, a search with a stop time runs to the end of its budget.
+        alone, _, _, _ = run_portfolio(to_sas(task), None, (astar,), 1.0, BIN, stops={astar.name: 0.2})
+    finally:
+        tempfile.tempdir = old
+    assert status is Status.TIMEOUT and alone is Status.TIMEOUT
+    assert {"astar", "fw"} in seen  # both ran at first
+    assert seen[-1] == {"fw"}  # A* stopped after 0.5 s, forward search went on

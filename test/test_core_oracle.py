@@ -185,3 +185,46 @@ def test_timeout_message_names_the_budget_the_call_had_not_the_configured_timeou
     assert info.value.timeout is True
     assert len(given) == 1 and 1.0 < given[0] <= 2.0
     assert f"after {given[0]:.1f} s" in str(info.value) and "600" not in str(info.value)
+
+
+# --------------------------------------------------------------------------
+# What the oracle hands a call, and what it is told.
+
+
+class BoundedBackend:
+    """A backend that takes the cheapest known plan (as the direct portfolio does) and records it."""
+
+    bounded = True
+
+    def __init__(self) -> None:
+        self.known: list[object] = []
+
+    def __call__(self, model: Model, state: State, timeout: float, known: object = None) -> PlanResult:
+        self.known.append(known)
+        return reference_backend(model, state, timeout)
+
+
+def test_a_bounded_backend_is_handed_the_cheapest_known_plan_and_a_plain_one_is_not() -> None:
+    model = chain(3, 2)
+    plan = reference_backend(model, model.init).plan
+    assert plan is not None
+    bounded = BoundedBackend()
+    got = Oracle(bounded).h(model, model.init, hints=[plan])
+    assert got.cost == 6 and bounded.known == [(6, plan)]
+    # Without a hint nothing is known, and a plain three-argument backend never gets the plan.
+    assert Oracle(bounded).h(model, model.init).cost == 6 and bounded.known[-1] is None
+    plain = RecordingBackend(reference_backend)
+    assert Oracle(plain).h(model, model.init, hints=[plan]).cost == 6 and len(plain.queries) == 1
+
+
+def test_an_answer_learned_from_the_robot_planner_costs_no_call_here_or_along_its_plan() -> None:
+    model = chain(3, 1)
+    want = reference_backend(model, model.init)
+    assert want.plan is not None
+    rec = RecordingBackend(reference_backend)
+    oracle = Oracle(rec)
+    oracle.learn(model, model.init, want)
+    assert oracle.h(model, model.init).cost == 3
+    after = model.ground(want.plan[0]).apply(model.init)
+    assert oracle.h(model, after).cost == 2
+    assert rec.queries == [] and oracle.stats.planner_calls == 0

@@ -10,9 +10,9 @@ the oracle decides what a timeout means for its caller.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
+from typing import Protocol
 
 from oeg_ros.core.model import Model, State, Step
 
@@ -39,5 +39,18 @@ class PlanResult:
         return self.status is Status.SOLVED
 
 
-Backend = Callable[[Model, State, float], PlanResult]
-"""A planner: (model, start state, seconds it may take) -> its answer."""
+Known = tuple[int, tuple[Step, ...]]
+"""A plan known to be valid from the queried state, with its cost: an upper bound on h*."""
+
+
+class Backend(Protocol):
+    """A planner: (model, start state, seconds it may take) -> its answer.
+
+    A backend whose ``bounded`` attribute is true also takes ``known``, a
+    valid plan from the state: it then only has to look for something
+    cheaper, and answers with ``known`` itself when it proves there is
+    nothing cheaper. For a symbolic search that skips its last and dearest
+    layer (rovers p08 M^R: 14 s instead of 20 s).
+    """
+
+    def __call__(self, model: Model, state: State, timeout: float, /) -> PlanResult: ...

@@ -19,11 +19,9 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
-from oeg_ros.core.answers import PlanResult, Status
+from oeg_ros.core.answers import Known, PlanResult, Status
 from oeg_ros.core.cache import PlanCache, model_key
 from oeg_ros.core.model import Model, State, Step, repair, validate
-
-Best = tuple[int, tuple[Step, ...]]  # (cost, plan) of the cheapest plan known valid
 
 
 def relaxes(m0: Model, m: Model) -> bool:
@@ -61,7 +59,7 @@ class Bounds:
 
     def of(
         self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
-    ) -> tuple[float, Best | None]:
+    ) -> tuple[float, Known | None]:
         """Return (lower bound, cheapest valid plan or None); ``inf`` as the lower bound: unsolvable."""
         with self.cache.lock:
             low: float = lower
@@ -80,7 +78,11 @@ class Bounds:
         self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
     ) -> PlanResult | None:
         """Return the answer when the bounds settle it (a derived result), else None."""
-        low, best = self.of(model, mid, state, hints, lower)
+        return self.settle(*self.of(model, mid, state, hints, lower))
+
+    @staticmethod
+    def settle(low: float, best: Known | None) -> PlanResult | None:
+        """Return the answer that a lower bound and the cheapest known plan fix, else None."""
         if low == math.inf:
             return PlanResult(Status.UNSOLVABLE, derived=True)
         if best is not None and best[0] <= low:
@@ -95,8 +97,8 @@ class Bounds:
         return known
 
     @staticmethod
-    def _cheapest(model: Model, state: State, plans: Iterable[tuple[Step, ...]]) -> Best | None:
-        best: Best | None = None
+    def _cheapest(model: Model, state: State, plans: Iterable[tuple[Step, ...]]) -> Known | None:
+        best: Known | None = None
         for plan in plans:
             v = validate(model, plan, state)
             if not v.valid and v.failed_step is not None:

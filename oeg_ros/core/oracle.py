@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from oeg_ros.core.answers import Backend, PlanResult, Status
+from oeg_ros.core.answers import Backend, Known, PlanResult, Status
 from oeg_ros.core.bounds import Bounds
 from oeg_ros.core.cache import Key, PlanCache
 from oeg_ros.core.errors import PlannerError
@@ -82,6 +82,7 @@ class Oracle:
         decide anything without h*.
         """
         key = (self.cache.intern(model), state)
+        best: Known | None = None
         if self.use_cache:
             with self.cache.lock:  # look up, derive and record as one step
                 hit = self.cache.exact(key)
@@ -89,12 +90,25 @@ class Oracle:
                     self.stats.cache_hits += 1
                     return hit
                 if self.use_bounds:
-                    derived = self._bounds.derive(model, key[0], state, hints, lower)
+                    low, best = self._bounds.of(model, key[0], state, hints, lower)
+                    derived = self._bounds.settle(low, best)
                     if derived is not None:
                         self.stats.bound_hits += 1
                         self.cache.record(key, model, derived)
                         return derived
-        return self._call(model, key, returned=False)
+        # The cheapest plan known goes to the call: a bounded search then only
+        # has to prove that nothing is cheaper.
+        return self._call(model, key, returned=False, known=best)
+
+    def learn(self, model: Model, state: State, res: PlanResult) -> None:
+        """Record an answer proved elsewhere (the robot planner's optimal plan), as if a call had given it.
+
+        The caller vouches for it: the plan must be optimal from ``state``.
+        The benchmark gives each strategy the optimum the robot's own
+        planner proved, so no strategy pays to prove it again.
+        """
+        if self.use_cache:
+            self.cache.record((self.cache.intern(model), state), model, res)
 
     def peek(self, model: Model, state: State) -> PlanResult | None:
         """Return the cached exact answer for (model, state) without counting or calling."""
@@ -140,14 +154,19 @@ class Oracle:
         return low, math.inf if best is None else float(best[0])
 
     # -- internals --------------------------------------------------------
-    def _call(self, model: Model, key: Key, returned: bool, backend: Backend | None = None) -> PlanResult:
+    def _call(self, model: Model, key: Key, returned: bool, backend: Backend | None = None,
+              known: Known | None = None) -> PlanResult:
         start = time.monotonic()
         budget = self.timeout
         if self.deadline is not None:
             budget = min(budget, self.deadline - start)
             if budget <= 0:
                 raise PlannerError("time budget exhausted before the next planner call", timeout=True)
-        res = (backend or self.backend)(model, key[1], budget)
+        run = backend or self.backend
+        if known is not None and getattr(run, "bounded", False):
+            res = run(model, key[1], budget, known)  # type: ignore[call-arg]
+        else:
+            res = run(model, key[1], budget)
         elapsed = time.monotonic() - start
         with self.cache.lock:
             self.stats.planner_calls += 1

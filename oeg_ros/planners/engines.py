@@ -12,9 +12,12 @@ search and A* are slower; on M^H + "take_image needs (calibrated ?i ?r)"
 bidirectional search gives no answer in 150 s while forward symbolic search
 and A*/LM-cut with stubborn-set pruning take ~65 s; on small tasks A*/LM-cut
 answers in milliseconds while a symbolic search spends ~0.2 s allocating its
-BDD tables. So every call runs :data:`PORTFOLIO` at once, each search in its
-own process group; the first proof wins and the others are killed. Every
-configuration is optimal, so whichever wins, the cost is h*.
+BDD tables. So every call runs :data:`PORTFOLIO`, two searches at a time on
+a 2-core machine (A* hands its core to forward search after
+:data:`HANDOVER_S`), each search in its own process group; the first proof
+wins and the others are killed. Every configuration is optimal, so whichever
+wins, the cost is h*. A plan the caller already knows becomes the symbolic
+searches' bound: they then only have to prove that nothing is cheaper.
 """
 
 from __future__ import annotations
@@ -34,32 +37,51 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from oeg_ros.core.answers import Backend, Known, PlanResult, Status
 from oeg_ros.core.model import Model, State, parse_plan, validate
-from oeg_ros.core.oracle import Backend, PlanResult, Status
 from oeg_ros.planners.sas import TooLarge, ground, to_pddl, to_sas
 
 
 @dataclass(frozen=True)
 class Search:
-    """One search configuration; ``translated``: run on the translator's task, not the direct one."""
+    """One search configuration.
+
+    ``translated``: run on the translator's task, not the direct one.
+    ``bounded``: the search stops once its lower bound reaches a known
+    plan's cost (symbolic searches do; Fast Downward's A* bounds g only, so
+    a bound there would make it exhaust every state below it).
+    """
 
     name: str
     config: str
     translated: bool = False
+    bounded: bool = False
+
+    def command(self, bound: int | None) -> str:
+        """Return the --search argument, with ``bound`` (exclusive) when the search uses one."""
+        if bound is None or not self.bounded:
+            return self.config
+        head, _, _ = self.config.rpartition(")")
+        return f"{head}{', ' if not head.endswith('(') else ''}bound={bound})"
 
 
 PORTFOLIO: tuple[Search, ...] = (
     Search("astar-lmcut-ss", "astar(lmcut(), pruning=atom_centric_stubborn_sets())"),
-    Search("sym-bd", "sym_bd()", translated=True),
-    Search("sym-fw", "sym_fw()", translated=True),
+    Search("sym-bd", "sym_bd()", translated=True, bounded=True),
+    Search("sym-fw", "sym_fw()", translated=True, bounded=True),
 )
 SEARCHES = {s.name: s for s in PORTFOLIO}
-# Forward symbolic search wins only where bidirectional search stalls (the
-# hard human models); started with the others it would halve their CPU on
-# every call of a 2-core machine, so it joins after this many seconds.
-DEFAULT_DELAYS = {"sym-fw": 2.0}
+# A*/LM-cut wins the small calls, in milliseconds; forward symbolic search
+# wins only where bidirectional search stalls (the hard human models: rovers
+# p09 M^H + calibrated, 64 s, where A* takes about as long). A third search
+# would take a third of each core of a 2-core machine from the other two
+# (p08 M^H: bidirectional 24 s alone, 36 s beside two others), so after
+# this many seconds A* hands its core over to forward search.
+HANDOVER_S = 2.0
+DEFAULT_DELAYS = {"sym-fw": HANDOVER_S}
+DEFAULT_STOPS = {"astar-lmcut-ss": HANDOVER_S}
 # After a call on a model took longer than this, the search that won it
-# starts alone on that model's next calls (see DirectBackend._delays).
+# starts alone on that model's next calls (see DirectBackend._schedule).
 LEARN_AFTER_S = 5.0
 MAX_LEARNED = 4096
 # Fast Downward's exit codes (driver/returncodes.py).
@@ -121,7 +143,10 @@ def _start(cmd: list[str], stdin: Path | None, cwd: str, cpu_s: int,
            env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
     with open(stdin if stdin else os.devnull, "rb") as fh:
         return subprocess.Popen(cmd, stdin=fh, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=cwd, env=env,
-                                start_new_session=True,  # its own process group, killed as one
+                                # Its own process group, killed as one, but the caller's session:
+                                # under the kernel's autogroup scheduling every new session gets a
+                                # CPU share of its own, more than the caller's other work.
+                                process_group=0,
                                 preexec_fn=_child_limits(cpu_s))
 
 
@@ -132,15 +157,22 @@ def run_portfolio(
     timeout: float,
     bin_dir: Path,
     delays: Mapping[str, float] | None = None,
+    bound: int | None = None,
+    stops: Mapping[str, float] | None = None,
 ) -> tuple[Status, str, str, float]:
     """Run ``searches`` in parallel on one task; return (status, plan text, which search decided, its start).
+
+    With ``bound`` (the cost of a plan the caller knows) the bounded
+    searches look only for cheaper plans, and UNSOLVABLE from one of them
+    means "nothing cheaper than ``bound``".
 
     Direct searches read ``sas_text``. Translated ones wait for the
     translator and the h^2 preprocessor to turn ``pddl`` into a multi-valued
     task (symbolic search needs those variables and mutexes: on rovers p09
     bidirectional search takes 1.3 s on it and over 60 s on binary
     variables). A search named in ``delays`` starts that many seconds late,
-    and only if no answer came before. The first search that finds a plan or
+    and only if no answer came before; one named in ``stops`` is stopped
+    after that many seconds, unless it is the last one left. The first search that finds a plan or
     proves there is none wins and the rest are killed; the temporary
     directory goes with them.
     """
@@ -148,6 +180,7 @@ def run_portfolio(
     deadline = t0 + max(0.0, timeout)
     cpu_limit = int(min(max(timeout, 0.0), 10**7)) + 10
     delays = delays or {}
+    stops = stops or {}
     with tempfile.TemporaryDirectory(prefix="oeg-sas-") as tmp:
         work = Path(tmp)
         (work / "direct.sas").write_text(sas_text)
@@ -193,10 +226,15 @@ def run_portfolio(
                         started[s.name] = now - t0
                         procs[s.name] = _start(
                             [str(bin_dir / "downward"), "--internal-plan-file", str(work / f"plan.{s.name}"),
-                             "--search", s.config],
+                             "--search", s.command(bound)],
                             work / ("output.sas" if s.translated else "direct.sas"), tmp, cpu_limit)
                 for name, proc in list(procs.items()):
                     code = proc.poll()
+                    if code is None and name in stops and now >= t0 + stops[name] and (len(procs) > 1 or pending):
+                        _kill(proc)  # its core goes to the searches still running
+                        del procs[name]
+                        failures.append(f"{name} stopped after {stops[name]:g} s")
+                        continue
                     if code is None:
                         continue
                     del procs[name]
@@ -235,20 +273,20 @@ class DirectBackend:
         self._lock = threading.Lock()
         self._learned: dict[tuple[object, ...], tuple[str, float]] = {}
 
-    def _delays(self, key: tuple[object, ...]) -> dict[str, float]:
-        """Choose per model from what was measured on it.
+    def _schedule(self, key: tuple[object, ...]) -> tuple[dict[str, float], dict[str, float]]:
+        """Return when each search starts and stops, chosen per model from what was measured on it.
 
         Calls on one model are alike (states along one plan), so after a
         hard call the search that proved it starts alone, and the others
-        join only once this call has run as long as that one did: a 2-core
-        machine then gives the winner a whole core.
+        join only once this call has run as long as that one did (and none
+        is stopped): a 2-core machine then gives the winner a whole core.
         """
         with self._lock:
             won = self._learned.get(key)
         if won is None:
-            return dict(DEFAULT_DELAYS)
+            return dict(DEFAULT_DELAYS), dict(DEFAULT_STOPS)
         name, secs = won
-        return {s.name: 0.0 if s.name == name else secs for s in self.searches}
+        return {s.name: 0.0 if s.name == name else secs for s in self.searches}, {}
 
     def _learn(self, key: tuple[object, ...], name: str, secs: float) -> None:
         with self._lock:
@@ -259,11 +297,17 @@ class DirectBackend:
                 self._learned[key] = (name, secs)
 
     def version(self) -> str:
-        names = ", ".join(f"{s.config} (after {DEFAULT_DELAYS[s.name]:g} s)" if s.name in DEFAULT_DELAYS
-                          else s.config for s in self.searches)
+        def when(s: Search) -> str:
+            if s.name in DEFAULT_DELAYS:
+                return f" (after {DEFAULT_DELAYS[s.name]:g} s)"
+            return f" (for {DEFAULT_STOPS[s.name]:g} s)" if s.name in DEFAULT_STOPS else ""
+
+        names = ", ".join(s.config + when(s) for s in self.searches)
         return f"portfolio {names} (up-symk search binary)"
 
-    def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
+    bounded = True  # takes a known plan (see oeg_ros.core.answers.Backend)
+
+    def __call__(self, model: Model, state: State, timeout: float, known: Known | None = None) -> PlanResult:
         start = time.monotonic()
         if model.goal <= state:
             return PlanResult(Status.SOLVED, 0, ())
@@ -278,8 +322,9 @@ class DirectBackend:
         pddl = to_pddl(model, state) if any(s.translated for s in self.searches) else None
         key = (model.actions, model.goal)
         t0 = time.monotonic()
+        delays, stops = self._schedule(key)
         status, text, why, began = run_portfolio(to_sas(task), pddl, self.searches, timeout, self.bin_dir,
-                                                 self._delays(key))
+                                                 delays, None if known is None else known[0], stops)
         if status in (Status.SOLVED, Status.UNSOLVABLE):
             self._learn(key, why, time.monotonic() - t0 - began)
         if status is Status.SOLVED:
@@ -289,6 +334,12 @@ class DirectBackend:
                 # The encoding and the model disagree: never answer from it.
                 return self._fall_back(model, state, timeout, start)
             return PlanResult(Status.SOLVED, check.cost, plan, message=why)
+        if status is Status.UNSOLVABLE and known is not None:
+            # Nothing cheaper than the known plan (validated by the caller), so it is optimal.
+            check = validate(model, known[1], state)
+            if check.valid and check.cost == known[0]:
+                return PlanResult(Status.SOLVED, known[0], known[1], message=f"{why} (bound {known[0]})")
+            return self._fall_back(model, state, timeout, start)
         if status is Status.UNSOLVABLE:
             return PlanResult(Status.UNSOLVABLE, message=why)
         if status is Status.TIMEOUT:

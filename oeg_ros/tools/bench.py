@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from oeg_ros.core.answers import PlanResult, Status
 from oeg_ros.core.errors import Exit, OegError, PlannerError
 from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
@@ -104,6 +105,10 @@ def run_strategy(
     from oeg_ros.core.strategies import Reconciler
 
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
+    # The robot's planner proved this plan optimal (robot_call, timed apart
+    # as robot_s): a strategy starts from that, as the explainer node starts
+    # from the plan its executor sends, and does not prove it again.
+    oracle.learn(robot, robot.init, PlanResult(Status.SOLVED, cost, plan))
     start = time.monotonic()
     oracle.deadline = start + timeout
     cpu0 = cpu_seconds()
