@@ -59,3 +59,15 @@ def test_prediction_is_an_optimal_plan_of_the_human_model_preferring_the_robot_s
     assert predicted_plan(oracle, robot, robot.init, PLAN) == PLAN
     mine = predicted_plan(oracle, human, human.init, PLAN)
     assert mine is not None and len(mine) < len(PLAN), "the human skips calibrating and driving back"
+
+
+def test_a_long_mission_keeps_the_last_shares_and_averages_every_one() -> None:
+    from oeg_ros.protocol.observer import SHARES_KEPT, Tally
+
+    tally = Tally()
+    values = [(i % 4) / 4 for i in range(SHARES_KEPT + 500)]
+    for v in values:
+        tally.add_share(v)
+    tally.add_share(None)  # a step whose share could not be computed counts in neither
+    assert len(tally.shares) == SHARES_KEPT and tally.shares[-1] is None
+    assert tally.mean_share == round(sum(values) / len(values), 3)

@@ -172,7 +172,8 @@ def run_portfolio(
     bidirectional search takes 1.3 s on it and over 60 s on binary
     variables). A search named in ``delays`` starts that many seconds late,
     and only if no answer came before; one named in ``stops`` is stopped
-    after that many seconds, unless it is the last one left. The first search that finds a plan or
+    after that many seconds once another search runs (never while it is the
+    only one: a slow translation keeps it going). The first search that finds a plan or
     proves there is none wins and the rest are killed; the temporary
     directory goes with them.
     """
@@ -230,7 +231,7 @@ def run_portfolio(
                             work / ("output.sas" if s.translated else "direct.sas"), tmp, cpu_limit)
                 for name, proc in list(procs.items()):
                     code = proc.poll()
-                    if code is None and name in stops and now >= t0 + stops[name] and (len(procs) > 1 or pending):
+                    if code is None and name in stops and now >= t0 + stops[name] and len(procs) > 1:
                         _kill(proc)  # its core goes to the searches still running
                         del procs[name]
                         failures.append(f"{name} stopped after {stops[name]:g} s")

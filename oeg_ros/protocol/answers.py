@@ -62,7 +62,7 @@ class Answer:
 def answer(state: Session, plan_id: str, index: int) -> Answer:
     """Answer "Why step ``index``?" for the current plan; MessageError for a step it does not have."""
     # The explainer's scan thread advances the schedule: read one consistent state of it.
-    with state._lock:  # noqa: SLF001 - the session's own lock, held only while reading
+    with state.reading():
         return _answer(state, plan_id, index)
 
 

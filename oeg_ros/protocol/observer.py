@@ -12,7 +12,7 @@ in order, and keeps every per-plan structure bounded (evictions counted).
 
 from __future__ import annotations
 
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,7 +22,7 @@ from oeg_ros.core.explicability import Judge, Mode
 from oeg_ros.core.features import Change, apply_changes
 from oeg_ros.core.model import Model, Step
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.core.prediction import overall, predicted_plan, share
+from oeg_ros.core.prediction import predicted_plan, share
 from oeg_ros.protocol.messages import DuplicateMessage, MessageError, OutOfTurnMessage, StaleMessage, step_json
 from oeg_ros.protocol.tracking import PlanTracker, check_turn, is_older
 
@@ -38,6 +38,10 @@ HELD_LIMIT = 1024
 """Explanations held for a step still to come (or a plan not yet received)."""
 
 
+SURPRISES_LISTED = 100  # the summary names this many surprising steps, and counts them all
+SHARES_KEPT = 10_000  # the summary lists the shares of this many last steps, and averages them all
+
+
 @dataclass
 class Tally:
     """What the observer has seen over the whole run (all plans)."""
@@ -48,10 +52,24 @@ class Tally:
     surprises: int = 0
     late: int = 0  # explanations that arrived after their step had started
     surprised_at: list[dict[str, Any]] = field(default_factory=list)  # the first SURPRISES_LISTED
-    shares: list[float | None] = field(default_factory=list)  # the human-study measure, per step
+    # The human-study measure per step: the last SHARES_KEPT steps, and the
+    # running sum and count of all of them (a long mission stays bounded).
+    shares: deque[float | None] = field(default_factory=lambda: deque(maxlen=SHARES_KEPT))
+    share_sum: float = 0.0
+    share_count: int = 0
+
+    def add_share(self, value: float | None) -> None:
+        self.shares.append(value)
+        if value is not None:
+            self.share_sum += value
+            self.share_count += 1
+
+    @property
+    def mean_share(self) -> float | None:
+        """The mean of every step's share that could be computed, as prediction.overall gives it."""
+        return round(self.share_sum / self.share_count, 3) if self.share_count else None
 
 
-SURPRISES_LISTED = 100  # the summary names this many surprising steps, and counts them all
 
 
 class Observer:
@@ -261,11 +279,11 @@ class Observer:
         rest = self._judge.plan[k:]
         state = self._judge.states(self.model)[k]
         value = share(rest, predicted_plan(self.oracle, self.model, state, rest, self.mode is Mode.PLAN))
-        self.tally.shares.append(round(value, 3))
+        self.tally.add_share(round(value, 3))
         return value
 
     def could_not_predict(self) -> None:
-        self.tally.shares.append(None)
+        self.tally.add_share(None)
 
     def summary(self) -> dict[str, Any]:
         self.summarized = True
@@ -280,8 +298,8 @@ class Observer:
             "surprised_at": [{k: v for k, v in s.items() if k != "plan_id"} for s in t.surprised_at],
             "plans": t.plans,
             **({"late": t.late} if t.late else {}),
-            "predicted_share": overall(t.shares),
-            "predicted_shares": list(t.shares)[-10000:],
+            "predicted_share": t.mean_share,
+            "predicted_shares": list(t.shares),
         }
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import threading
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -268,6 +269,12 @@ class Session:
         action = self.steps[index].action if index < self.n else None
         touching = [c for c in rest if mentions(c, action)]
         return sort_changes(touching or rest, action)
+
+    @contextmanager
+    def reading(self) -> Iterator[Session]:
+        """Hold the session still while a reader looks at several fields (the scan thread writes them)."""
+        with self._lock:
+            yield self
 
     def ready(self) -> tuple[Clearance, ...]:
         """Return the clearance of the waiting step if it is decided now (e.g. an update left nothing to scan)."""
