@@ -26,12 +26,11 @@ import threading
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
 from typing import Any
 
 from oeg_ros.core.errors import PlanError, PlannerError, UsageError
 from oeg_ros.core.explicability import Mode
-from oeg_ros.core.features import Change, apply_changes, delta, mentions
+from oeg_ros.core.features import Change, apply_changes, delta
 from oeg_ros.core.model import Model, Step, validate
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
@@ -42,7 +41,6 @@ from oeg_ros.core.strategies import (
     Progress,
     Reconciler,
     SubExplanation,
-    sort_changes,
 )
 from oeg_ros.protocol.clearance import Clearance, Explanation, Worked
 from oeg_ros.protocol.messages import (
@@ -51,6 +49,7 @@ from oeg_ros.protocol.messages import (
     StaleMessage,
     changes_from_json,
 )
+from oeg_ros.protocol.scans import Scan, fallback_changes, online, up_front
 from oeg_ros.protocol.schedule import Schedule
 from oeg_ros.protocol.tracking import PlanTracker, check_turn
 
@@ -59,15 +58,6 @@ NODE_STRATEGIES = (*STRATEGIES, "none")
 ONLINE = ("oeg", "oeg-minimal")  # the strategies that explain step by step (the others: once, before step 0)
 Log = Callable[[str, str], None]
 __all__ = ["NODE_STRATEGIES", "Clearance", "Explanation", "Session", "Worked"]
-
-
-@dataclass
-class _Scan:
-    """The iterator feeding the schedule, with where it started and what it took as known."""
-
-    items: Iterator[Progress]
-    start: int
-    given: frozenset[Change]
 
 
 class Session:
@@ -102,7 +92,7 @@ class Session:
         self.timeouts = 0
         self.planner_errors = 0
         self._rec: Reconciler | None = None
-        self._scan: _Scan | None = None
+        self._scan: Scan | None = None
         self._waiting: int | None = None  # the PENDING step the scan has not decided yet
         self._failed_at: dict[int, str] = {}  # steps given a fallback, and why
         self._lock = threading.RLock()
@@ -160,36 +150,15 @@ class Session:
         if self.strategy == "none" or rec is None or not [c for c in rec.relevant if c not in known]:
             self.schedule, self._scan = Schedule.complete(self.n, self.schedule.due), None
             return
-        scan = _Scan(iter(()), start, known)
+        scan = Scan(iter(()), start, known)
         cancelled = lambda: scan is not self._scan  # noqa: E731 - read without the lock: a reference swap
         if self.strategy in ONLINE:
-            scan.items = self._online(rec, start, known, cancelled)
+            scan.items = online(rec, len(self.prefix), start, known, self.strategy == "oeg-minimal", cancelled)
         elif start > 0 or self.given or self.earlier:
             scan.items = iter([Passed(k) for k in range(start, self.n + 1)])  # mce/mme: once, before step 0
         else:
-            scan.items = self._up_front(rec, known, cancelled)
+            scan.items = up_front(rec, apply_changes(self.human, known), self.strategy, self.n, cancelled)
         self._scan = scan
-
-    def _online(
-        self, rec: Reconciler, start: int, known: frozenset[Change], cancelled: Callable[[], bool]
-    ) -> Iterator[Progress]:
-        offset = len(self.prefix)  # the core sees prefix + steps; the schedule, local steps
-        minimal = self.strategy == "oeg-minimal"
-        for item in rec.scan(minimal=minimal, given=known, start=offset + start, cancelled=cancelled):
-            if isinstance(item, Passed):
-                yield Passed(item.step - offset)
-            else:
-                yield SubExplanation(item.step - offset, item.changes, item.minimal)
-
-    def _up_front(
-        self, rec: Reconciler, known: frozenset[Change], cancelled: Callable[[], bool]
-    ) -> Iterator[Progress]:
-        whole = Reconciler(self.robot, apply_changes(self.human, known), rec.plan, self.oracle, self.mode,
-                           cancelled=cancelled)
-        parts = whole.run(self.strategy, 0).parts
-        if parts:
-            yield SubExplanation(0, parts[0].changes, parts[0].minimal)
-        yield from (Passed(k) for k in range(1 if parts else 0, self.n + 1))
 
     # -- the scan ----------------------------------------------------------------
     def stop(self) -> None:
@@ -244,14 +213,15 @@ class Session:
         self._log("info", f"plan {self.plan_id}: before step {item.step}: {changes}")
         return f"explanation before step {item.step}"
 
-    def _failed(self, scan: _Scan, err: Exception) -> str:
+    def _failed(self, scan: Scan, err: Exception) -> str:
         j = self.schedule.scanned
         timeout = isinstance(err, PlannerError) and err.timeout
         self.timeouts += int(timeout)
         self.planner_errors += int(not timeout)
         self._log("warn", f"planner failed while explaining plan {self.plan_id} at step {j}: {err}")
         told = scan.given | self.schedule.told_between(scan.start, j)
-        fallback = self._fallback(j, told)
+        pool = self._rec.relevant if self._rec is not None else tuple(self.delta)
+        fallback = fallback_changes(pool, told, self.steps[j].action if j < self.n else None)
         self.schedule = self.schedule.advanced(SubExplanation(j, fallback, minimal=False)).failed(str(err))
         self._failed_at[j] = str(err)
         if not self.schedule.done:
@@ -261,14 +231,6 @@ class Session:
         else:
             self._scan = None
         return f"planner failed at step {j}"
-
-    def _fallback(self, index: int, told: frozenset[Change]) -> tuple[Change, ...]:
-        """Return the differences not told yet that touch the step's action, or all not told yet."""
-        pool = self._rec.relevant if self._rec is not None else tuple(self.delta)
-        rest = [c for c in pool if c not in told]
-        action = self.steps[index].action if index < self.n else None
-        touching = [c for c in rest if mentions(c, action)]
-        return sort_changes(touching or rest, action)
 
     @contextmanager
     def reading(self) -> Iterator[Session]:
