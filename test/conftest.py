@@ -364,10 +364,21 @@ class RecordingBackend:
         self.inner = inner
         self.tag = tag
         self.queries: list[tuple[str, object, object, State]] = [] if log is None else log
+        # Pass the direct path's extras through, so that what the oracle does
+        # with them (a known plan as the bound, "anything cheaper?") is what runs here too.
+        self.bounded = getattr(inner, "bounded", False)
+        if hasattr(inner, "below"):
+            self.below = self._below
 
-    def __call__(self, model: Model, state: State, timeout: float) -> PlanResult:
+    def __call__(self, model: Model, state: State, timeout: float, known: Any = None) -> PlanResult:
         self.queries.append((self.tag, model.actions, model.goal, state))
-        return self.inner(model, state, timeout)
+        if known is not None and self.bounded:
+            return self.inner(model, state, timeout, known)  # type: ignore[no-any-return]
+        return self.inner(model, state, timeout)  # type: ignore[no-any-return]
+
+    def _below(self, model: Model, state: State, timeout: float, bound: int) -> PlanResult:
+        self.queries.append((f"below {bound}", model.actions, model.goal, state))
+        return self.inner.below(model, state, timeout, bound)  # type: ignore[no-any-return]
 
     def version(self) -> str:
         return self.inner.version() if hasattr(self.inner, "version") else "recorded"

@@ -19,8 +19,9 @@ from conftest import SCENARIOS, reference_backend, write
 from oeg_ros import api
 from oeg_ros.core.model import ActionSchema, Model, Step, forced_states, validate
 from oeg_ros.core.oracle import PlanResult, Status
-from oeg_ros.planners.engines import PORTFOLIO, DirectBackend, Search, run_portfolio, search_bin_dir
+from oeg_ros.planners.engines import DirectBackend
 from oeg_ros.planners.pddl_io import UPBackend
+from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, Search, run_portfolio, search_bin_dir
 from oeg_ros.planners.sas import ground, to_pddl, to_sas
 
 BIN = search_bin_dir()
@@ -83,7 +84,7 @@ def test_direct_and_unified_planning_agree_on_rover_problems(rovers: Path) -> No
 
 @pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded], ids=lambda s: s.name)
 def test_a_bounded_search_returns_the_known_plan_when_nothing_is_cheaper(scenario: Any, search: Search) -> None:
-    direct = DirectBackend(_never, searches=(search,))
+    direct = DirectBackend(_never, searches=(search,), scout=False)
     checked = 0
     for name in sorted(SCENARIOS):
         for model, state in _states(scenario(name)):
@@ -121,6 +122,7 @@ def test_a_bounded_search_finds_the_optimum_below_a_dearer_known_plan(scenario: 
 def test_the_bound_goes_to_symbolic_searches_only() -> None:
     by_name = {s.name: s for s in PORTFOLIO}
     assert by_name["sym-bd"].command(26) == "sym_bd(bound=26)"
+    assert SCOUT.command(26) == "let(h, ff(), lazy_greedy([h], preferred=[h], bound=26))"
     assert by_name["sym-fw"].command(None) == "sym_fw()"
     # Fast Downward's A* bounds g, not f: given a bound it would search every state below it.
     astar = by_name["astar-lmcut-ss"]
@@ -206,9 +208,9 @@ def test_first_proof_wins_and_the_slower_searches_are_stopped(tmp_path: Path, mo
     task = ground(model, model.init)
     # A* answers in milliseconds, while the symbolic searches still wait
     # for the translator (a Python process): those are the ones stopped.
-    status, text, why, _ = run_portfolio(to_sas(task), to_pddl(model, model.init), PORTFOLIO, 60, BIN)
-    assert (status, why) == (Status.SOLVED, "astar-lmcut-ss")
-    assert len([ln for ln in text.splitlines() if ln.startswith("(")]) == 15
+    out = run_portfolio(to_sas(task), to_pddl(model, model.init), PORTFOLIO, 60, BIN)
+    assert (out.status, out.winner) == (Status.SOLVED, "astar-lmcut-ss")
+    assert len([ln for ln in out.text.splitlines() if ln.startswith("(")]) == 15
     assert _search_processes() == []
     assert list(scratch.iterdir()) == []
 
@@ -336,12 +338,43 @@ def test_a_search_with_a_stop_time_gives_its_core_to_the_others_but_never_stops_
     try:
         watcher = threading.Thread(target=watch)
         watcher.start()
-        status, _, _, _ = run_portfolio(to_sas(task), None, (astar, fw), 2.5, BIN, stops={astar.name: 0.5})
+        status = run_portfolio(to_sas(task), None, (astar, fw), 2.5, BIN, stops={astar.name: 0.5}).status
         watcher.join()
         # Alone, a search with a stop time runs to the end of its budget.
-        alone, _, _, _ = run_portfolio(to_sas(task), None, (astar,), 1.0, BIN, stops={astar.name: 0.2})
+        alone = run_portfolio(to_sas(task), None, (astar,), 1.0, BIN, stops={astar.name: 0.2}).status
     finally:
         tempfile.tempdir = old
     assert status is Status.TIMEOUT and alone is Status.TIMEOUT
     assert {"astar", "fw"} in seen  # both ran at first
     assert seen[-1] == {"fw"}  # A* stopped after 0.5 s, forward search went on
+
+
+def test_the_scout_tightens_the_bound_and_a_bounded_search_proves_its_plan_optimal(scenario: Any) -> None:
+    bd = next(s for s in PORTFOLIO if s.name == "sym-bd")
+    direct = DirectBackend(_never, searches=(bd,))  # with the scout
+    proved = 0
+    for name in sorted(SCENARIOS):
+        for model, state in _states(scenario(name)):
+            want = reference_backend(model, state)
+            got = direct(model, state, 60)
+            assert (got.status, got.cost) == (want.status, want.cost), name
+            if got.plan:
+                assert validate(model, got.plan, state).cost == want.cost
+            proved += "(bound" in got.message
+    assert proved >= 3  # the scout's plan came back, proved optimal by the bounded search
+
+
+def test_below_answers_whether_anything_is_cheaper_than_a_bound(scenario: Any) -> None:
+    direct = DirectBackend(_never)
+    checked = 0
+    for name in sorted(SCENARIOS):
+        for model, state in _states(scenario(name)):
+            want = reference_backend(model, state)
+            if want.cost is None or want.cost == 0:
+                continue
+            yes = direct.below(model, state, 60, want.cost + 1)
+            assert yes.status is Status.SOLVED and yes.plan is not None, name
+            assert validate(model, yes.plan, state).cost == yes.cost == want.cost
+            assert direct.below(model, state, 60, want.cost).status is Status.UNSOLVABLE, name
+            checked += 1
+    assert checked >= 5 and direct.fallbacks == 0

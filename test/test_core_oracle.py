@@ -15,7 +15,7 @@ from conftest import RecordingBackend, reference_backend, write
 from oeg_ros import api
 from oeg_ros.core.bounds import relaxes
 from oeg_ros.core.errors import PlannerError
-from oeg_ros.core.model import ActionSchema, Model, State, validate
+from oeg_ros.core.model import ActionSchema, Model, State, Step, validate
 from oeg_ros.core.oracle import Oracle, PlanResult, Status
 from oeg_ros.core.parallel import ThreadMap
 
@@ -228,3 +228,63 @@ def test_an_answer_learned_from_the_robot_planner_costs_no_call_here_or_along_it
     after = model.ground(want.plan[0]).apply(model.init)
     assert oracle.h(model, after).cost == 2
     assert rec.queries == [] and oracle.stats.planner_calls == 0
+
+
+class BelowBackend(BoundedBackend):
+    """Answers below() with the first plan it knows under the bound, like the greedy scout: not an optimal one."""
+
+    def __init__(self, detour: tuple[object, ...] = ()) -> None:
+        super().__init__()
+        self.detour = detour
+        self.asked: list[int] = []
+
+    def below(self, model: Model, state: State, timeout: float, bound: int) -> PlanResult:
+        self.asked.append(bound)
+        if self.detour:
+            v = validate(model, self.detour, state)  # type: ignore[arg-type]
+            if v.valid and v.cost < bound:
+                return PlanResult(Status.SOLVED, v.cost, self.detour)  # type: ignore[arg-type]
+        best = reference_backend(model, state, timeout)
+        if best.cost is not None and best.cost < bound:
+            return best
+        return PlanResult(Status.UNSOLVABLE)
+
+
+def test_cheaper_keeps_a_plan_that_is_not_optimal_as_an_upper_bound_only() -> None:
+    model = chain(3, 1)
+    best = reference_backend(model, model.init).plan
+    assert best is not None
+    detour = (Step("idle0", ()), *best)  # idles once at l0 first: valid, one dearer
+    backend = BelowBackend(detour)
+    oracle = Oracle(backend)
+    assert oracle.cheaper(model, model.init, 5) is True  # the detour costs 4 < 5
+    assert oracle.peek(model, model.init) is None  # 4 is not known optimal
+    assert oracle.cheaper(model, model.init, 5) is True and len(backend.asked) == 1  # the plan is remembered
+    assert oracle.h(model, model.init).cost == 3  # h* itself is still asked for, and right
+
+
+def test_cheaper_no_proves_a_lower_bound_and_a_known_plan_of_that_cost_is_optimal() -> None:
+    model = chain(3, 2)
+    plan = reference_backend(model, model.init).plan
+    assert plan is not None
+    backend = BelowBackend()
+    oracle = Oracle(backend)
+    assert oracle.cheaper(model, model.init, 6, hints=[plan]) is False
+    assert oracle.peek(model, model.init).cost == 6  # type: ignore[union-attr]
+    assert oracle.cheaper(model, model.init, 5) is False and backend.asked == [6]  # from the cache
+
+
+def test_cheaper_yes_at_the_proved_lower_bound_is_the_exact_answer() -> None:
+    model = chain(3, 1)
+    backend = BelowBackend()
+    oracle = Oracle(backend)
+    assert oracle.cheaper(model, model.init, 4, lower=3) is True
+    assert oracle.peek(model, model.init).cost == 3  # type: ignore[union-attr]
+
+
+def test_without_below_cheaper_asks_for_h_star() -> None:
+    model = chain(2, 1)
+    rec = RecordingBackend(reference_backend)
+    oracle = Oracle(rec)
+    assert oracle.cheaper(model, model.init, 3) is True and oracle.cheaper(model, model.init, 2) is False
+    assert len(rec.queries) == 1

@@ -15,6 +15,7 @@ from conftest import (
     STRATEGIES,
     assert_no_repeated_queries,
     check_online,
+    check_result,
     check_run,
     check_up_front,
     checking_oracle,
@@ -223,3 +224,25 @@ def test_parallel_candidate_checks_give_the_same_answers(scenario: Any, solve: A
             assert parts_of(res) == parts_of(solve("keys", strategy)), strategy
     finally:
         close_oracle(oracle)
+
+
+@pytest.mark.parametrize("strategy", ["oeg", "oeg-minimal", "mce", "mme"])
+def test_answers_from_anything_cheaper_queries_keep_every_property(
+    scenario: Any, strategy: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Every model counts as slow: each step's successor check and each
+    # whole-plan check asks "anything cheaper?" of the direct path, whose
+    # greedy scout answers with plans that need not be optimal.
+    from oeg_ros.core import oracle as oracle_module
+
+    monkeypatch.setattr(oracle_module, "SLOW_S", 0.0)
+    asked = 0
+    for name in ("keys", "travel"):
+        pair = scenario(name)
+        oracle = recorded_oracle()
+        res = api.explain(pair.robot, pair.human, strategy, oracle, plan=pair.plan).result
+        check_result(pair.robot, pair.human, strategy, res.plan, parts_of(res))
+        reference = api.explain(pair.robot, pair.human, strategy, checking_oracle(), plan=pair.plan).result
+        assert res.parts == reference.parts
+        asked += sum(q[0].startswith("below") for q in oracle.backend.queries)  # type: ignore[attr-defined]
+    assert asked >= 1

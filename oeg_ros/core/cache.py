@@ -11,8 +11,9 @@ What is stored, and why it is sound:
 
 * exact answers: an optimal plan from s is the answer for (M, s), and every
   suffix of it is an optimal plan from the state it starts in;
-* ``entries``: per model, the (state, cost) pairs of real answers, which
-  :mod:`oeg_ros.core.bounds` scans for lower bounds on other models;
+* ``entries``: per model, the (state, cost) pairs of real answers and of
+  proved lower bounds, which :mod:`oeg_ros.core.bounds` scans for lower
+  bounds only (on this model and on the models it relaxes);
 * ``plans_at``: the plans known to start in a state, which any model may
   try as an upper bound;
 * the planner's own returned plans, kept apart: in the paper-faithful mode
@@ -93,6 +94,16 @@ class PlanCache:
         return self._plans_at.get(state, set())
 
     # -- recording ----------------------------------------------------------
+    def add_plan(self, state: State, plan: tuple[Step, ...]) -> None:
+        """Keep a plan known to be valid from ``state`` (not known optimal): an upper bound to try later."""
+        with self.lock:
+            self._plans_at.setdefault(state, set()).add(plan)
+
+    def at_least(self, key: Key, cost: int) -> None:
+        """Keep a proved lower bound h* >= ``cost`` for ``key``; entries are only ever read as lower bounds."""
+        with self.lock:
+            self._entries.setdefault(key[0], []).append((key[1], cost))
+
     def record(self, key: Key, model: Model, res: PlanResult, returned: bool = False) -> None:
         """Store ``res`` for ``key`` and what it implies for the states along its plan."""
         mid, state = key

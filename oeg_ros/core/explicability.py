@@ -121,6 +121,14 @@ class Judge:
         hints = [self.plan[k + 1 :]]
         same = [i for i, s in enumerate(here.plan) if self._same_effect(model, s, ga)]
         hints += [here.plan[:i] + here.plan[i + 1 :] for i in same]
+        if not self.naive and self.oracle.is_slow(model):
+            # Only "is some plan from s_k+1 cheap enough?" matters here, not
+            # h*(s_k+1) itself: a "yes" needs any such plan, which a greedy
+            # search finds in milliseconds where the optimum took seconds to
+            # prove on this model. (Where proofs are cheap, an optimal plan
+            # serves the next steps better: it often starts with them.)
+            return self.oracle.cheaper(model, states[k + 1], here.cost + slack - ga.cost + 1, hints=hints,
+                                       lower=here.cost - ga.cost)
         after = self.oracle.h(model, states[k + 1], hints=hints, lower=here.cost - ga.cost)
         return after.solvable and after.cost is not None and ga.cost + after.cost <= here.cost + slack
 
@@ -178,8 +186,12 @@ class Judge:
             low, _ = self.oracle.bounds(model, model.init, hints=[self.plan])
             if v.cost - low <= waste:
                 return True  # even the lower bound on h*_M(I) keeps the waste within M^R's
-        best = self.oracle.h(model, model.init, hints=[self.plan])
-        return best.solvable and best.cost is not None and v.cost - best.cost <= waste
+        if self.naive:
+            best = self.oracle.h(model, model.init, hints=[self.plan])
+            return best.solvable and best.cost is not None and v.cost - best.cost <= waste
+        # Optimal enough unless some plan costs less than cost(π) - waste: a
+        # greedy search refutes most candidates in milliseconds.
+        return not self.oracle.cheaper(model, model.init, v.cost - waste, hints=[self.plan])
 
 
 class Regrets:

@@ -31,6 +31,9 @@ from oeg_ros.core.parallel import Mapper, ThreadMap
 
 __all__ = ["Backend", "Oracle", "PlanResult", "Stats", "Status"]
 
+# A model on which one call took this long has dear proofs: questions that
+# need only *some* plan go to Oracle.cheaper there (explicability.Judge).
+SLOW_S = 2.0
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -66,6 +69,7 @@ class Oracle:
     def __post_init__(self) -> None:
         self.cache = PlanCache()
         self._bounds = Bounds(self.cache)
+        self._slow: set[int] = set()  # ids of the models a call took SLOW_S or more on
         if self.mapper is None:
             self.mapper = ThreadMap(self.jobs)
 
@@ -99,6 +103,54 @@ class Oracle:
         # The cheapest plan known goes to the call: a bounded search then only
         # has to prove that nothing is cheaper.
         return self._call(model, key, returned=False, known=best)
+
+    def cheaper(
+        self, model: Model, state: State, cost: int, hints: Iterable[Sequence[Step]] = (), lower: int = 0
+    ) -> bool:
+        """Tell whether some plan of ``model`` from ``state`` costs less than ``cost`` (h* < cost).
+
+        Cheaper than h(): a "yes" needs only some plan, not an optimal one,
+        and a backend with ``below`` finds one with a greedy search in
+        milliseconds where proving the optimum can take minutes. A "no"
+        needs a proof either way. What is learned is kept: the plan found
+        (an upper bound for later queries), the lower bound proved, and the
+        exact answer when the plan meets ``lower`` or a known plan costs
+        exactly ``cost``.
+        """
+        run = self.backend
+        if not (self.use_cache and self.use_bounds and hasattr(run, "below")):
+            res = self.h(model, state, hints, lower)
+            return res.cost is not None and res.cost < cost
+        key = (self.cache.intern(model), state)
+        with self.cache.lock:
+            hit = self.cache.exact(key)
+            if hit is not None:
+                self.stats.cache_hits += 1
+                return hit.cost is not None and hit.cost < cost
+            low, best = self._bounds.of(model, key[0], state, hints, lower)
+            if low >= cost:
+                self.stats.bound_hits += 1
+                return False
+            if best is not None and best[0] < cost:
+                self.stats.bound_hits += 1
+                return True
+        res = self._call(model, key, returned=False, below=cost)
+        if res.status is Status.SOLVED:
+            assert res.plan is not None and res.cost is not None
+            if res.cost <= low:  # the plan meets a proved lower bound: it is optimal
+                self.cache.record(key, model, PlanResult(Status.SOLVED, res.cost, res.plan))
+            else:
+                self.cache.add_plan(state, res.plan)
+            return True
+        if best is not None and best[0] == cost:
+            self.cache.record(key, model, PlanResult(Status.SOLVED, cost, best[1]))
+        else:
+            self.cache.at_least(key, cost)
+        return False
+
+    def is_slow(self, model: Model) -> bool:
+        """Tell whether a real call on ``model`` took :data:`SLOW_S` or more (its proofs are dear)."""
+        return self.cache.intern(model) in self._slow
 
     def learn(self, model: Model, state: State, res: PlanResult) -> None:
         """Record an answer proved elsewhere (the robot planner's optimal plan), as if a call had given it.
@@ -155,7 +207,8 @@ class Oracle:
 
     # -- internals --------------------------------------------------------
     def _call(self, model: Model, key: Key, returned: bool, backend: Backend | None = None,
-              known: Known | None = None) -> PlanResult:
+              known: Known | None = None, below: int | None = None) -> PlanResult:
+        """Make one planner call (an optimal plan, or with ``below`` any plan cheaper than it) and count it."""
         start = time.monotonic()
         budget = self.timeout
         if self.deadline is not None:
@@ -163,7 +216,9 @@ class Oracle:
             if budget <= 0:
                 raise PlannerError("time budget exhausted before the next planner call", timeout=True)
         run = backend or self.backend
-        if known is not None and getattr(run, "bounded", False):
+        if below is not None:
+            res = run.below(model, key[1], budget, below)  # type: ignore[attr-defined]
+        elif known is not None and getattr(run, "bounded", False):
             res = run(model, key[1], budget, known)  # type: ignore[call-arg]
         else:
             res = run(model, key[1], budget)
@@ -171,12 +226,14 @@ class Oracle:
         with self.cache.lock:
             self.stats.planner_calls += 1
             self.stats.planner_s += elapsed
+            if elapsed >= SLOW_S:
+                self._slow.add(key[0])
         if res.status is Status.TIMEOUT:
             # The budget this call had, which the deadline may have cut below the configured timeout.
             raise PlannerError(res.message or f"planner timed out after {budget:.1f} s", timeout=True)
         if res.status is Status.ERROR:
             raise PlannerError(res.message or "planner failed")
-        if self.use_cache:
+        if self.use_cache and below is None:
             self.cache.record(key, model, res, returned=returned)
         if self.progress is not None:
             self.progress(self.stats)
