@@ -172,6 +172,19 @@ def counter_model(bits: int) -> Model:
                  frozenset((b,) for b in names))
 
 
+def _searches_in(scratch: Path) -> list[str]:
+    """Command lines of the search processes (of anyone) working in ``scratch``."""
+    out = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            text = cmdline.read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if str(scratch) in text and "downward" in text:
+            out.append(text)
+    return out
+
+
 def _search_processes() -> list[str]:
     """Processes of ours still running a search, the translator or the preprocessor."""
     me = str(os.getpid())
@@ -280,15 +293,7 @@ def test_searches_die_with_the_process_that_started_them(tmp_path: Path) -> None
     caller = subprocess.Popen([sys.executable, "-c", code, str(Path(__file__).parent)], env=env)
 
     def searches() -> list[str]:
-        out = []
-        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-            try:
-                text = cmdline.read_bytes().decode(errors="replace")
-            except OSError:
-                continue
-            if str(scratch) in text and "downward" in text:
-                out.append(text)
-        return out
+        return _searches_in(scratch)
 
     for _ in range(200):  # wait for the searches to run (bounded)
         if searches():
@@ -317,15 +322,7 @@ def test_a_search_with_a_stop_time_gives_its_core_to_the_others_but_never_stops_
     seen: list[set[str]] = []
 
     def running() -> set[str]:
-        names = set()
-        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
-            try:
-                text = cmdline.read_bytes().decode(errors="replace")
-            except OSError:
-                continue
-            if str(scratch) in text and "downward" in text:
-                names.add("astar" if "astar(" in text else "fw")
-        return names
+        return {"astar" if "astar(" in text else "fw" for text in _searches_in(scratch)}
 
     def watch() -> None:
         end = time.monotonic() + 2.0  # the portfolio runs 2.5 s

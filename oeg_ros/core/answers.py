@@ -50,7 +50,10 @@ class Backend(Protocol):
     valid plan from the state: it then only has to look for something
     cheaper, and answers with ``known`` itself when it proves there is
     nothing cheaper. For a symbolic search that skips its last and dearest
-    layer (rovers p08 M^R: 14 s instead of 20 s).
+    layer (rovers p08 M^R: 14 s instead of 20 s). A backend may also have
+    ``below(model, state, timeout, bound)``: SOLVED with *some* plan cheaper
+    than ``bound`` (not necessarily optimal), or UNSOLVABLE when nothing is
+    cheaper; :meth:`oeg_ros.core.oracle.Oracle.cheaper` uses it.
     """
 
     def __call__(self, model: Model, state: State, timeout: float, /) -> PlanResult: ...
