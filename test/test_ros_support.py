@@ -121,6 +121,7 @@ class Recorder:
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self._pubs: dict[str, Any] = {}
+        self.sent_ns: list[int] = []  # per event: its source timestamp (0 if unknown)
         # /explanation first: when both are ready it is taken before /plan_step.
         for topic in sorted(messages.TOPICS, key=lambda t: t != "/explanation"):
             self.node.create_subscription(String, topic, self._recorder(topic), QOS[topic])
@@ -129,11 +130,15 @@ class Recorder:
     def _recorder(self, topic: str) -> Callable[[Any], None]:
         schema = messages.TOPICS[topic]
 
-        def record(msg: Any) -> None:
+        def record(msg: Any, info: Any) -> None:  # two parameters: rclpy passes the MessageInfo too
             try:
                 self.events.append((topic, messages.decode(schema, msg.data)))
             except messages.MessageError as err:
                 self.invalid.append((topic, str(err)))
+                return
+            # When it was published (the publisher's clock, this machine's): a
+            # loaded machine may hand over messages of two topics out of order.
+            self.sent_ns.append(int(info.get("source_timestamp", 0)) if isinstance(info, dict) else 0)
 
         return record
 
@@ -174,15 +179,24 @@ class Recorder:
         return "\n".join(f"{t} {json.dumps(p)[:300]}" for t, p in self.events[-last:])
 
     def order_problems(self) -> list[str]:
-        """Return every explanation not received before its step was EXECUTING (should be none)."""
-        seen: set[tuple[str, int]] = set()
-        problems = []
-        for topic, p in self.events:
+        """Return every explanation not published before its step was EXECUTING (should be none).
+
+        Judged by the publishers' source timestamps where the middleware gives
+        them: reception order across two topics is not publication order.
+        """
+        sent = dict[tuple[str, int], int]()
+        for (topic, p), ns in zip(self.events, self.sent_ns):
             if topic == "/explanation":
-                seen.add((p["plan_id"], p["step"]["index"]))
-            elif topic == "/plan_step" and p["status"] == "EXECUTING" and p.get("explained"):
-                if (p["plan_id"], p["step"]["index"]) not in seen:
-                    problems.append(f"step {p['step']['index']} of {p['plan_id']} ran before its explanation")
+                sent.setdefault((p["plan_id"], p["step"]["index"]), ns)
+        problems = []
+        for i, ((topic, p), ns) in enumerate(zip(self.events, self.sent_ns)):
+            if topic == "/plan_step" and p["status"] == "EXECUTING" and p.get("explained"):
+                key = (p["plan_id"], p["step"]["index"])
+                received_before = any(t == "/explanation" and (q["plan_id"], q["step"]["index"]) == key
+                                      for t, q in self.events[:i])
+                published_before = key in sent and 0 < sent[key] <= ns
+                if not (received_before or published_before):
+                    problems.append(f"step {key[1]} of {key[0]} ran before its explanation")
         return problems
 
     def close(self) -> None:
