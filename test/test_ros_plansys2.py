@@ -113,9 +113,12 @@ def test_with_steps_that_take_no_time_late_explanations_are_counted_and_none_is_
     nodes, rec, files = ps2
     summary = run(nodes, rec, files, tmp_path, DETOUR_PLAN, step_duration_s=0.0)
     said = explanations(rec)
+    want = len(DETOUR_PLAN.splitlines()) + 1
+    # The end's status may arrive after the summary on a loaded machine: wait for it (bounded).
+    rec.spin_until(lambda: len(rec.of("/explainer/status", plan_id="plansys2-1")) >= want, 10.0, "every status")
     statuses = rec.of("/explainer/status", plan_id="plansys2-1")
     # The bridge dealt with every step and the end, in order, and published every explanation it gave.
-    assert [s["index"] for s in statuses] == list(range(len(DETOUR_PLAN.splitlines()) + 1))
+    assert [s["index"] for s in statuses] == list(range(want))
     given = [s for s in statuses if s["changes"]]
     assert [(e["step"]["index"], e["changes"]) for e in said] == [(s["index"], s["changes"]) for s in given]
     assert len(said) == 2

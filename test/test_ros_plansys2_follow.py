@@ -119,3 +119,16 @@ def test_the_built_plansys2_msgs_have_plansys2_s_own_type_hashes() -> None:
     assert Plan(items=[PlanItem(time=0.0, action="(a)", duration=1.0)]).items[0].action == "(a)"
     # The interface package stays out of a colcon build of the repository.
     assert (ROOT / "interfaces" / "plansys2_msgs" / "COLCON_IGNORE").is_file()
+
+
+def test_the_end_of_a_plan_stays_due_when_the_next_plan_starts_before_it_is_dealt_with() -> None:
+    f = Follower()
+    first = f.plan([MOVE])
+    assert first is not None
+    (move_id,) = plan_steps([MOVE])[1]
+    ev = f.report(move_id, "move", ["r2d2", "kitchen", "bedroom"], Status.SUCCEEDED)
+    assert [(e.kind, e.index, e.frontier) for e in ev] == [("started", 0, 1), ("succeeded", 0, 1), ("done", 1, 1)]
+    # PlanSys2 starts the next plan at once; the follower moves on before a worker reads the events,
+    # and only the frontier the events carry still says that the end of the first plan is due.
+    assert f.plan([PATROL]) is not None
+    assert f.frontier(first.plan_id) == -1

@@ -87,6 +87,9 @@ class Event:
     plan_id: str
     index: int
     message: str = ""
+    # The last step due when the event happened (Follower.frontier then): a
+    # next plan may replace this one before a worker gets to the event.
+    frontier: int = -1
 
 
 @dataclass
@@ -165,7 +168,8 @@ class Follower:
                 events.append(Event("failed", pid, index, message))
             elif new == Status.CANCELLED:
                 events.append(Event("cancelled", pid, index, message))
-            return events
+            due = _frontier(cur)
+            return [Event(e.kind, e.plan_id, e.index, e.message, due) for e in events]
 
     def started(self, plan_id: str, index: int) -> bool:
         """Tell whether step ``index`` of ``plan_id`` has started (``n``: the plan is done); True for old plans."""
@@ -188,12 +192,16 @@ class Follower:
             cur = self._cur
             if cur is None or cur.plan.plan_id != plan_id:
                 return -1
-            first = next((i for i, s in enumerate(cur.status) if s == Status.NOT_EXECUTED), len(cur.status))
-            items = cur.plan.items
-            last = first
-            while last + 1 < len(items) and items[last + 1].time == items[first].time:
-                last += 1
-            return last
+            return _frontier(cur)
+
+
+def _frontier(cur: _Current) -> int:
+    first = next((i for i, s in enumerate(cur.status) if s == Status.NOT_EXECUTED), len(cur.status))
+    items = cur.plan.items
+    last = first
+    while last + 1 < len(items) and items[last + 1].time == items[first].time:
+        last += 1
+    return last
 
 
 def quality_of(session: Session) -> Quality | None:

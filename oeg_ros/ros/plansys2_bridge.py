@@ -158,14 +158,19 @@ class Plansys2Bridge(JsonNode):
         elif event.kind == "cancelled":
             self.get_logger().info(f"plan {event.plan_id} step {event.index} was cancelled")
         elif event.kind in ("started", "done"):
-            self._deliver(event.plan_id)
+            self._deliver(event.plan_id, event.frontier)
 
-    def _deliver(self, plan_id: str) -> None:
-        """Deal with every step whose explanation is due; late ones go out flagged, none is skipped."""
+    def _deliver(self, plan_id: str, due: int = -1) -> None:
+        """Deal with every step whose explanation is due; late ones go out flagged, none is skipped.
+
+        ``due``: the frontier an event saw; the follower may already follow a
+        next plan when the worker gets here (a plan that ends as the next one
+        starts), and the end of this one must still be dealt with.
+        """
         s = self.session
         if plan_id != s.plan_id or plan_id not in self._next:
             return
-        upto = min(self.follower.frontier(plan_id), s.n)
+        upto = min(max(self.follower.frontier(plan_id), due), s.n)
         for index in range(self._next[plan_id], upto + 1):
             clearance = s.clear(plan_id, index)
             late = self.follower.started(plan_id, index)
