@@ -74,12 +74,6 @@ class Bounds:
             candidates = (*map(tuple, hints), *self.cache.plans_at(state))
         return low, self._cheapest(model, state, candidates)
 
-    def derive(
-        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
-    ) -> PlanResult | None:
-        """Return the answer when the bounds settle it (a derived result), else None."""
-        return self.settle(*self.of(model, mid, state, hints, lower))
-
     @staticmethod
     def settle(low: float, best: Known | None) -> PlanResult | None:
         """Return the answer that a lower bound and the cheapest known plan fix, else None."""

@@ -55,7 +55,6 @@ PORTFOLIO: tuple[Search, ...] = (
     Search("sym-bd", "sym_bd()", translated=True, bounded="sym_bd(bound={})"),
     Search("sym-fw", "sym_fw()", translated=True, bounded="sym_fw(bound={})"),
 )
-SEARCHES = {s.name: s for s in PORTFOLIO}
 # Greedy best-first search with FF finds a plan of a rover task in
 # milliseconds, often an optimal one (p08 M^H: cost 21 in 4 ms, where
 # proving 21 optimal takes 24 s): it runs while the translator does, and
