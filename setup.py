@@ -16,11 +16,11 @@ setup(
         ("share/" + package_name + "/config", glob("config/*")),
         ("share/" + package_name + "/msg_schemas", glob("msg_schemas/*.json")),
         ("share/" + package_name + "/data/rovers", glob("data/rovers/*")),
-        ("share/" + package_name + "/display_assets", glob("oeg_ros/protocol/display_assets/*")),
+        ("share/" + package_name + "/display_assets", glob("oeg_ros/human/display_assets/*")),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # The display's page, script and style ship inside the package: nothing is loaded from the internet.
-    package_data={"oeg_ros.protocol": ["display_assets/*"]},
+    package_data={"oeg_ros.human": ["display_assets/*"]},
     install_requires=[
         "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "fastjsonschema", "PyYAML",
         "aiohttp",

@@ -11,8 +11,8 @@ from test_ros_support import ucs_backend
 from oeg_ros.core.model import Step
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.core.prediction import overall, predicted_plan, share
+from oeg_ros.human.observer import Observer, prediction_line
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.observer import Observer, prediction_line
 
 A, B, C = Step("a", ()), Step("b", ()), Step("c", ())
 
@@ -62,7 +62,7 @@ def test_prediction_is_an_optimal_plan_of_the_human_model_preferring_the_robot_s
 
 
 def test_a_long_mission_keeps_the_last_shares_and_averages_every_one() -> None:
-    from oeg_ros.protocol.observer import SHARES_KEPT, Tally
+    from oeg_ros.human.observer import SHARES_KEPT, Tally
 
     tally = Tally()
     values = [(i % 4) / 4 for i in range(SHARES_KEPT + 500)]

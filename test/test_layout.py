@@ -1,4 +1,5 @@
-"""The package's layers: imports go one way (tools -> ros -> protocol -> api -> planners -> core), with no cycles.
+"""The package's layers: imports go one way
+(tools -> ros -> recording -> human -> protocol -> api -> planners -> core), with no cycles.
 
 Read from the source with :mod:`ast`, function-level imports included, so a
 lazy import cannot hide a cycle.
@@ -11,7 +12,10 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "oeg_ros"
 # Lower rank may never import higher rank. resources and errors sit at the bottom.
-RANK = {"resources": 0, "core": 1, "planners": 2, "api": 3, "protocol": 4, "ros": 5, "tools": 6, "__main__": 7}
+RANK = {
+    "resources": 0, "core": 1, "planners": 2, "api": 3, "protocol": 4, "human": 5, "recording": 6,
+    "ros": 7, "tools": 8, "__main__": 9,
+}
 
 
 def module_name(path: Path) -> str:
@@ -103,3 +107,9 @@ def test_only_the_planners_layer_imports_unified_planning_and_only_ros_imports_r
                 if top in ("rclpy", "std_msgs", "diagnostic_msgs", "rcl_interfaces") and layer(mod) != "ros":
                     offenders.append(f"{mod} imports {n}")
     assert offenders == []
+
+
+def test_every_package_of_oeg_ros_has_a_layer() -> None:
+    """A new folder must be given its place in the order, or the rule above would not see it."""
+    folders = {p.name for p in PKG.iterdir() if p.is_dir() and (p / "__init__.py").is_file()}
+    assert folders - set(RANK) == set()

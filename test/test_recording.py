@@ -21,7 +21,8 @@ import pytest
 from test_ros_support import domain_id, ros_env, write_tiny
 
 from oeg_ros.core.errors import MessageError, UsageError
-from oeg_ros.protocol import messages, recording, transcript
+from oeg_ros.protocol import messages
+from oeg_ros.recording import recording, transcript
 
 STEP0 = {"index": 0, "action": "calibrate", "args": ["rover0", "cam0", "w0"]}
 END = {"index": 1, "action": None, "args": []}

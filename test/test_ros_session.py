@@ -11,8 +11,8 @@ from oeg_ros import api
 from oeg_ros.core.features import Change, delta
 from oeg_ros.core.model import Step, parse_plan
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.human.observer import Observer
 from oeg_ros.protocol.messages import DuplicateMessage, ForeignMessage, StaleMessage, changes_json
-from oeg_ros.protocol.observer import Observer
 from oeg_ros.protocol.session import Session
 
 PLAN = parse_plan("""

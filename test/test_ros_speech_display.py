@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from oeg_ros.core.errors import UsageError
-from oeg_ros.protocol.display_state import HISTORY, DisplayState
-from oeg_ros.protocol.speech import Speaker
+from oeg_ros.human.display_state import HISTORY, DisplayState
+from oeg_ros.human.speech import Speaker
 
 SHORT = "Before I drive: the camera must be calibrated."
 LONG = ("Before I drive from waypoint one to waypoint two: I can only take the image of objective one with camera "

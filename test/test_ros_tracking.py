@@ -16,6 +16,7 @@ from test_ros_support import ucs_backend, write_tiny
 from oeg_ros import api
 from oeg_ros.core.features import Change
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.human.observer import HELD_LIMIT, OFFER_LIMIT, OFFER_STEPS, Observer
 from oeg_ros.protocol.messages import (
     MAX_BYTES,
     DuplicateMessage,
@@ -26,7 +27,6 @@ from oeg_ros.protocol.messages import (
     changes_json,
     encode,
 )
-from oeg_ros.protocol.observer import HELD_LIMIT, OFFER_LIMIT, OFFER_STEPS, Observer
 from oeg_ros.protocol.receipts import RECORD_BYTES, Receipts
 from oeg_ros.protocol.tracking import PlanTracker
 

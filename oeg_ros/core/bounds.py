@@ -19,9 +19,9 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
-from oeg_ros.core.answers import Known, PlanResult, Status
 from oeg_ros.core.cache import PlanCache, model_key
 from oeg_ros.core.model import Model, State, Step, repair, validate
+from oeg_ros.core.proofs import Known, PlanResult, Status
 
 
 def relaxes(m0: Model, m: Model) -> bool:

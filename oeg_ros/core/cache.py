@@ -30,8 +30,8 @@ from __future__ import annotations
 import threading
 from collections.abc import ItemsView
 
-from oeg_ros.core.answers import PlanResult, Status
 from oeg_ros.core.model import ActionSchema, Atom, Model, State, Step
+from oeg_ros.core.proofs import PlanResult, Status
 
 ModelKey = tuple[tuple[ActionSchema, ...], frozenset[Atom]]
 Key = tuple[int, State]

@@ -22,12 +22,12 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from oeg_ros.core.answers import Backend, Known, PlanResult, Status
 from oeg_ros.core.bounds import Bounds
 from oeg_ros.core.cache import Key, PlanCache
 from oeg_ros.core.errors import PlannerError
 from oeg_ros.core.model import Model, State, Step
 from oeg_ros.core.parallel import Mapper, ThreadMap
+from oeg_ros.core.proofs import Backend, Known, PlanResult, Status
 
 __all__ = ["Backend", "Oracle", "PlanResult", "Stats", "Status"]
 

@@ -29,8 +29,8 @@ import threading
 import time
 from collections.abc import Sequence
 
-from oeg_ros.core.answers import Backend, Known, PlanResult, Status
 from oeg_ros.core.model import Model, State, parse_plan, validate
+from oeg_ros.core.proofs import Backend, Known, PlanResult, Status
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, SCOUT_S, Outcome, Search, run_portfolio, search_bin_dir
 from oeg_ros.planners.sas import TooLarge, ground, to_pddl, to_sas
 
@@ -104,7 +104,7 @@ class DirectBackend:
         scout = f"; scout {SCOUT.config} for {SCOUT_S:g} s" if self.scout else ""
         return f"portfolio {names}{scout} (up-symk search binary)"
 
-    bounded = True  # takes a known plan, and answers below() (see oeg_ros.core.answers.Backend)
+    bounded = True  # takes a known plan, and answers below() (see oeg_ros.core.proofs.Backend)
 
     def __call__(self, model: Model, state: State, timeout: float, known: Known | None = None) -> PlanResult:
         """Return an optimal plan from ``state`` (or UNSOLVABLE); ``known``: a valid plan and its cost."""

@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from oeg_ros.core.answers import Status
+from oeg_ros.core.proofs import Status
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ human each decide whom they follow instead of adopting whatever arrives:
   publish on /diagnostics.
 
 The explainer's :class:`~oeg_ros.protocol.session.Session` and the mock
-human's :class:`~oeg_ros.protocol.observer.Observer` each hold one tracker.
+human's :class:`~oeg_ros.human.observer.Observer` each hold one tracker.
 """
 
 from __future__ import annotations

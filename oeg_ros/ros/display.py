@@ -1,11 +1,11 @@
 """display: a live web page of the plan, its explanations and the human's verdicts; speaks if asked.
 
 Thin: callbacks hand each payload to the ROS-free
-:class:`oeg_ros.protocol.display_state.DisplayState` and push what it returns
-to the browsers through :class:`oeg_ros.protocol.web.DisplayServer`; a
+:class:`oeg_ros.human.display_state.DisplayState` and push what it returns
+to the browsers through :class:`oeg_ros.human.web.DisplayServer`; a
 "Why?" click comes back from the server and is published on
 ``/human/question``. With ``speak:=true`` each explanation (and answer) is
-also said by :class:`oeg_ros.protocol.speech.Speaker`.
+also said by :class:`oeg_ros.human.speech.Speaker`.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from oeg_ros.core.errors import UsageError
-from oeg_ros.protocol.display_state import DisplayState
-from oeg_ros.protocol.speech import OUTPUTS, Speaker
-from oeg_ros.protocol.web import DisplayServer
+from oeg_ros.human.display_state import DisplayState
+from oeg_ros.human.speech import OUTPUTS, Speaker
+from oeg_ros.human.web import DisplayServer
 from oeg_ros.ros.common import JsonNode, main_for
 
 TOPICS = ("/plan", "/plan_step", "/explanation", "/human/feedback")

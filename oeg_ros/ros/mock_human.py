@@ -17,9 +17,10 @@ from oeg_ros import api
 from oeg_ros.core.errors import PlannerError, UsageError
 from oeg_ros.core.explicability import MODES
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.human.observer import Observer, prediction_line, summary_line
 from oeg_ros.planners.pddl_io import PLANNERS
-from oeg_ros.protocol import messages, transcript
-from oeg_ros.protocol.observer import Observer, prediction_line, summary_line
+from oeg_ros.protocol import messages
+from oeg_ros.recording import transcript
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
 from oeg_ros.ros.mock_human_plansys2 import Plansys2Watch

@@ -17,8 +17,8 @@ from typing import Any, Protocol
 
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.model import Step
+from oeg_ros.human.observer import Observer
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.observer import Observer
 from oeg_ros.protocol.plansys2 import Event, Follower, Item
 from oeg_ros.protocol.tracking import is_older
 from oeg_ros.ros.common import Worker

@@ -3,7 +3,7 @@
 A node of its own, so recording never touches the explainer's timing: it
 subscribes to each topic with that topic's QoS (latched topics reach it even
 when it starts late), takes the serialized bytes as they came off the wire
-and hands them to :class:`oeg_ros.protocol.recording.Recording`. Nothing is
+and hands them to :class:`oeg_ros.recording.recording.Recording`. Nothing is
 decoded here, so a bad message is recorded as sent, which is what a recording
 is for.
 """
@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 
 from oeg_ros.core.errors import UsageError
-from oeg_ros.protocol.recording import TOPIC_TYPES, Recording
+from oeg_ros.recording.recording import TOPIC_TYPES, Recording
 from oeg_ros.ros.common import QOS, JsonNode, main_for
 
 TYPES = {"std_msgs/msg/String": String, "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray}

@@ -17,11 +17,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from oeg_ros.core.answers import PlanResult, Status
 from oeg_ros.core.errors import Exit, OegError, PlannerError
 from oeg_ros.core.explicability import MODES, Mode
 from oeg_ros.core.model import Model, Step
 from oeg_ros.core.pool import Pending, Pool
+from oeg_ros.core.proofs import PlanResult, Status
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.planners.pools import CLUSTER_HELP
 from oeg_ros.resources import ROVERS_ENV, rovers_dir

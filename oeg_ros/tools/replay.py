@@ -1,7 +1,7 @@
 """``oeg replay FILE.mcap``: print the transcript of a recorded run, as ``oeg demo`` printed it live.
 
 The transcript is rebuilt from the recorded topics alone (no planner, no
-ROS graph): see :func:`oeg_ros.protocol.transcript.replay`. ``--messages``
+ROS graph): see :func:`oeg_ros.recording.transcript.replay`. ``--messages``
 lists the recording itself instead, one message a line, in arrival order.
 """
 
@@ -23,7 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 
 def run(args: argparse.Namespace) -> int:
-    from oeg_ros.protocol import recording, transcript
+    from oeg_ros.recording import recording, transcript
 
     events = list(recording.read(args.file))
     topics = Counter(e.topic for e in events)

@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
+from oeg_ros.human.observer import prediction_line, summary_line
 from oeg_ros.protocol.messages import is_answer, step_from_json
-from oeg_ros.protocol.observer import prediction_line, summary_line
 
 VERDICTS = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}
 

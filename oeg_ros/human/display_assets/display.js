@@ -1,4 +1,4 @@
-// The live display: one WebSocket, a snapshot on connect, then events (see oeg_ros/protocol/display_state.py).
+// The live display: one WebSocket, a snapshot on connect, then events (see oeg_ros/human/display_state.py).
 "use strict";
 const state = { planId: null, steps: [], status: {}, verdicts: {}, explained: {} };
 // Everything the page did, in order: the browser test reads it (window.oegLog).

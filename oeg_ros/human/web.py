@@ -6,7 +6,7 @@ blocks ROS. Every asset is a file of the package (``display_assets/``):
 the page loads nothing from the internet.
 
 WebSocket ``/ws``: the server sends a ``snapshot`` on connect, then every
-event of :class:`oeg_ros.protocol.display_state.DisplayState`; the page sends
+event of :class:`oeg_ros.human.display_state.DisplayState`; the page sends
 ``{"type": "question", "plan_id": ..., "step": n}`` when "Why?" is clicked,
 which is checked against ``human_question.json`` and handed to
 ``on_question`` (the node publishes it on ``/human/question``).
