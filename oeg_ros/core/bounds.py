@@ -7,7 +7,9 @@ one plan. Two facts bound the answer without a call:
 * lower: a model M0 that *relaxes* M (fewer preconditions and deletes, more
   adds, fewer goals, no dearer actions), from a superset state s0 ⊇ s, has
   h*_M0(s0) <= h*_M(s); and M0 unsolvable from s0 means M unsolvable from s.
-  This holds for STRIPS models without negative preconditions only;
+  This holds for STRIPS models without negative preconditions only. With a
+  ``(not p)`` in either model a larger state can be dearer (p may block the
+  cheap way), so a lower bound then comes only from M itself at s itself;
 * upper: a plan valid in M from s (a hint such as the rest of the robot's
   plan, or a plan known to start in s) costs at least h*_M(s).
 
@@ -61,13 +63,15 @@ class Bounds:
         self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
     ) -> tuple[float, Known | None]:
         """Return (lower bound, cheapest valid plan or None); ``inf`` as the lower bound: unsolvable."""
+        # With negation only M's own answers at this very state bound it (see above).
+        same_state_only = model.uses_negation
         with self.cache.lock:
             low: float = lower
             for k0, entries in self.cache.entries():
                 if not self._relaxes(k0, mid, model):
                     continue
                 for s0, c0 in entries:
-                    if s0 >= state:
+                    if s0 == state or (s0 > state and not same_state_only):
                         if c0 is None:
                             return math.inf, None
                         low = max(low, c0)
@@ -87,7 +91,8 @@ class Bounds:
         rk = (k0, k)
         known = self._relax.get(rk)
         if known is None:
-            known = self._relax[rk] = k0 == k or relaxes(self.cache.model(k0), model)
+            # relaxes() itself admits, under negation, only the model itself.
+            known = self._relax[rk] = relaxes(self.cache.model(k0), model)
         return known
 
     @staticmethod

@@ -198,7 +198,13 @@ class Model:
 
     @cached_property
     def uses_negation(self) -> bool:
-        return any(a.neg_pre for a in self.actions)
+        """Tell whether some action needs a ``(not p)``, in its instantaneous reading or at any time.
+
+        Then a larger state can be dearer, and no bound crosses states
+        (:mod:`oeg_ros.core.bounds`).
+        """
+        return any(a.neg_pre or (a.timed is not None and any(f == "neg_pre" for f, _, _ in a.timed))
+                   for a in self.actions)
 
     def action(self, name: str) -> ActionSchema:
         try:
