@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 from pathlib import Path
 
@@ -104,7 +105,6 @@ def test_delta_is_the_symmetric_difference_as_changes_towards_the_robot(pair: tu
         "remove init - (blocked b)",
         "remove goal - (at b)",
         "add cost move 2",
-        "remove cost move 3",
     ])
     assert [c.key for c in d] == sorted(c.key for c in d), "Δ is sorted by its JSON text"
     assert delta(robot, robot) == ()
@@ -125,21 +125,18 @@ def test_apply_of_all_of_delta_gives_the_robot_model_and_the_reverse_gives_the_h
     robot, human = pair
     d = delta(robot, human)
     assert gamma(apply_changes(human, d)) == gamma(robot)
-    back = [Change(c.feature, "remove" if c.change == "add" else "add") for c in d]
-    assert gamma(apply_changes(robot, back)) == gamma(human)
-    # The order in which a cost pair (remove old, add new) is listed does not matter.
+    assert gamma(apply_changes(robot, delta(human, robot))) == gamma(human)
     assert gamma(apply_changes(human, reversed(d))) == gamma(robot)
 
 
-@pytest.mark.parametrize("index", range(9))
+@pytest.mark.parametrize("index", range(8))
 def test_apply_of_one_unit_change_adds_or_removes_exactly_that_feature(pair: tuple[Model, Model], index: int) -> None:
     robot, human = pair
     c = delta(robot, human)[index]
     got = gamma(apply_changes(human, [c]))
     if c.feature.kind is Kind.COST:
-        assert c.change == "add" or c.feature not in got
-        if c.change == "add":
-            assert got == (gamma(human) - {F("cost", "move", None, 3)}) | {c.feature}
+        assert c.change == "add"
+        assert got == (gamma(human) - {F("cost", "move", None, 3)}) | {c.feature}
         return
     if c.change == "add":
         assert got == gamma(human) | {c.feature}
@@ -232,3 +229,32 @@ def test_a_model_is_named_after_its_domain_and_its_problem(tmp_path: Path) -> No
     prob = ROBOT_PROBLEM.replace("(problem fp) (:domain feat)", "(problem FP-1) (:domain Feat-Domain)")
     robot, human = api.load_pair(write(tmp_path, "d.pddl", dom), write(tmp_path, "p.pddl", prob))
     assert (robot.domain, robot.problem) == (human.domain, human.problem) == ("feat-domain", "fp-1")
+
+
+# --------------------------------------------------------------------------
+# Cost differences: one unit per action, whose change sets M^R's cost (docs/semantics.md).
+
+
+def test_a_cost_difference_is_one_unit_that_sets_the_robot_s_cost(pair: tuple[Model, Model]) -> None:
+    robot, human = pair
+    costs = [c for c in delta(robot, human) if c.feature.kind is Kind.COST]
+    assert [show(c) for c in costs] == ["add cost move 2"]
+    assert apply_changes(human, costs).action("move").cost == 2
+
+
+def test_no_model_between_the_two_carries_a_cost_neither_model_has(pair: tuple[Model, Model]) -> None:
+    robot, human = pair
+    d = delta(robot, human)
+    both = {robot.action("move").cost, human.action("move").cost}
+    for k in range(len(d) + 1):
+        for sub in itertools.combinations(d, k):
+            assert apply_changes(human, sub).action("move").cost in both, [show(c) for c in sub]
+
+
+def test_no_change_removes_a_cost(pair: tuple[Model, Model]) -> None:
+    _, human = pair
+    removal = {"kind": "cost", "action": "move", "atom": None, "change": "remove", "value": 3}
+    with pytest.raises(MessageError, match="cost"):
+        Change.from_json(removal)
+    with pytest.raises(ModelError, match="cost"):
+        apply_changes(human, [Change(F("cost", "move", None, 3), "remove")])

@@ -86,7 +86,7 @@ def test_online_tie_break_prefers_changes_to_the_step_s_own_action(scenario: Any
     # "walk costs 1" makes walking explicable; the step is walk.
     pair = scenario("travel")
     assert [show(c) for c in delta(pair.robot, pair.human)] == [
-        "add precondition fly (wings)", "add cost walk 1", "remove cost walk 2",
+        "add precondition fly (wings)", "add cost walk 1",
     ]
     for strategy in ("oeg", "oeg-minimal"):
         res = solve("travel", strategy)

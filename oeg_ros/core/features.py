@@ -98,6 +98,8 @@ class Change:
                 raise ValueError(f"{kind.value} change needs an atom")
             if kind is Kind.COST and not isinstance(value, int):
                 raise ValueError("cost change needs an integer value")
+            if kind is Kind.COST and change != "add":
+                raise ValueError("a cost change sets a cost ('add'); no change removes one")
             time = data.get("time")
             if time is not None and (kind not in _ACTION_KINDS or time not in TIMES):
                 raise ValueError(f"time must be one of {', '.join(TIMES)} on a condition or effect, not {time!r}")
@@ -125,9 +127,16 @@ def gamma(model: Model) -> frozenset[Feature]:
 
 
 def delta(robot: Model, human: Model) -> tuple[Change, ...]:
-    """Return Δ as changes to apply to M^H, sorted by their JSON text."""
+    """Return Δ as changes to apply to M^H, sorted by their JSON text.
+
+    Every action has exactly one cost in every model, so a cost difference
+    is one unit per action whose change sets M^R's cost (docs/semantics.md):
+    removing the human's cost alone would leave the action with a cost
+    neither model gives it.
+    """
     gr, gh = gamma(robot), gamma(human)
-    changes = [Change(f, "add") for f in gr - gh] + [Change(f, "remove") for f in gh - gr]
+    changes = [Change(f, "add") for f in gr - gh]
+    changes += [Change(f, "remove") for f in gh - gr if f.kind is not Kind.COST]
     return tuple(sorted(changes, key=lambda c: c.key))
 
 
@@ -159,8 +168,8 @@ def check_vocabulary(model: Model, change: Change) -> None:
 def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
     """Return ``model`` + changes as a new model; ``model`` is not mutated.
 
-    Removals go first so that a cost change pair (remove old, add new) lands
-    on the new value whatever order the caller lists them in.
+    A cost change sets the action's cost; there is no change that removes a
+    cost (every action has one in every model).
     """
     ordered = sorted(changes, key=lambda c: c.change != "remove")
     if not ordered:
@@ -178,11 +187,10 @@ def apply_changes(model: Model, changes: Iterable[Change]) -> Model:
             a = actions[f.action]
             if f.kind is Kind.COST:
                 assert f.value is not None
-                if adding:
-                    actions[a.name] = replace(a, cost=f.value)
-                    has_costs = True
-                elif a.cost == f.value:
-                    actions[a.name] = replace(a, cost=1)
+                if not adding:
+                    raise ModelError(f"change {ch.key}: a cost change sets a cost; no change removes one")
+                actions[a.name] = replace(a, cost=f.value)
+                has_costs = True
                 continue
             assert f.atom is not None
             attr = _FIELD[f.kind]
