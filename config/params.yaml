@@ -2,7 +2,9 @@
 #   ros2 run oeg_ros explainer --ros-args --params-file config/params.yaml
 # Model files left out default to the shipped demo scenario (config/demo_*);
 # set robot_domain, robot_problem, human_domain, human_problem to use others.
-# All parameters are read once at start-up (read-only).
+# All parameters are read once at start-up (read-only). Every one but the
+# model files is listed here with its default; the table they come from is oeg_ros/ros/params.py
+# (test/test_params.py keeps this file, the launch file and docs/ros.md equal to it).
 
 rover_executor:
   ros__parameters:
@@ -29,8 +31,9 @@ explainer:
     planner: symk
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
-    follow_run: ""              # executor run to follow; "": the first plan's; "*": any (README)
+    follow_run: ""              # executor run to follow; "": the first plan's; "*": any (docs/ros.md)
     timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
+    autostart: true
 
 mock_human:
   ros__parameters:
@@ -55,6 +58,7 @@ plansys2_bridge:                # the explainer for PlanSys2's executor (docs/pl
     executing_plan_topic: executing_plan
     action_execution_info_topic: action_execution_info
     warm_up: true               # solve M^R and M^H from I at start, before the first plan
+    autostart: true
 
 plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its topics, waits for nobody
   ros__parameters:
@@ -67,12 +71,14 @@ plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its t
     fail_at_step: -1            # fail this step of the first plan, then replan
     min_subscribers: 0          # start once action_execution_info has this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
+    autostart: true
 
 recorder:
   ros__parameters:
     file: ""                    # MCAP file to write (required); oeg replay FILE prints its transcript
     diagnostics: true           # also record /diagnostics
     stop_on_summary: false      # finish the file and exit once the mock human's summary is recorded
+    autostart: true
 
 display:
   ros__parameters:
@@ -82,3 +88,4 @@ display:
     speak: false                # say each explanation (and answer) with espeak-ng
     speech_output: auto         # auto, audio or wav (auto: WAV files when there is no audio device)
     speech_dir: ""              # folder of the WAV files; empty: <tmp>/oeg_ros_speech
+    autostart: true

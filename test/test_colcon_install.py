@@ -200,19 +200,10 @@ def stand_ins(share: Path) -> dict[str, types.ModuleType]:
 
 
 def declared_parameters(node: str) -> set[str]:
-    """Return the names a node declares with ``.param("name", ...)``, read from its source and common.py.
+    """Return the names a node declares: the table of oeg_ros/ros/params.py (test_params.py checks the nodes use it)."""
+    from oeg_ros.ros import params
 
-    common.py declares what every node has (``autostart``, in main_for).
-    """
-    source = ROOT / "oeg_ros" / "ros" / f"{'executor' if node == 'rover_executor' else node}.py"
-    assert source.is_file(), source
-    names = set()
-    text = source.read_text() + "\n" + (ROOT / "oeg_ros" / "ros" / "common.py").read_text()
-    for call in ast.walk(ast.parse(text)):
-        if (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute) and call.func.attr == "param"
-                and call.args and isinstance(call.args[0], ast.Constant)):
-            names.add(call.args[0].value)
-    return names
+    return set(params.specs_of(node))
 
 
 def entry_points() -> set[str]:

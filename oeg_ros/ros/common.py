@@ -23,48 +23,20 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 
 from oeg_ros import api
 from oeg_ros.core.errors import Exit, MessageError, OegError, exit_code
 from oeg_ros.protocol import messages
+from oeg_ros.ros import params
+from oeg_ros.ros.qos import TOPIC_QOS, profile
 
-# Late joiners (and a restarted explainer) must see the current plan and the
-# explanations given so far: both are latched. Step and status traffic is
-# reliable but volatile: it is only meaningful to whoever is there. It keeps
-# every sample until each reader took it (KEEP_ALL): with 0 s steps the executor
-# outpaces a loaded mock human, and a KEEP_LAST queue then dropped the oldest
-# steps unseen (found by `oeg soak`); now a slow reader slows the writer instead.
-LATCHED_PLAN = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-LATCHED_LOG = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-EVENTS = QoSProfile(
-    history=HistoryPolicy.KEEP_ALL, depth=100,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-)
-QOS: dict[str, QoSProfile] = {
-    "/plan": LATCHED_PLAN,
-    "/plan_step": EVENTS,
-    "/explanation": LATCHED_LOG,
-    "/explainer/status": EVENTS,
-    "/human/feedback": EVENTS,
-    "/human_model/update": LATCHED_LOG,
-    "/human/question": EVENTS,
-}
+# Every topic's writer and reader profile, from the one table in ros/qos.py.
+QOS: dict[str, QoSProfile] = {topic: profile(topic) for topic in TOPIC_QOS}
+READ_QOS: dict[str, QoSProfile] = {topic: profile(topic, read=True) for topic in TOPIC_QOS}
 # Dropped messages are counted by kind (see messages.counter_of); "evicted" counts
 # entries a bounded structure let go of, "errors" unexpected failures.
-# What a node reads: like QOS, but /plan keeps a burst (the writer still latches
-# only its last plan), so every plan message of a burst is seen and counted.
-READ_QOS: dict[str, QoSProfile] = {**QOS, "/plan": QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=32,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)}
 COUNTERS = ("invalid", "oversized", "stale", "duplicate", "foreign", "out_of_turn", "evicted", "timeouts")
 
 
@@ -83,7 +55,7 @@ class Diagnostics:
         self.level = DiagnosticStatus.OK
         self.message = "ok"
         self._lock = threading.Lock()
-        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", QOS["/diagnostics"])
         node.create_timer(1.0, self.publish)
 
     def count(self, key: str, n: int = 1) -> None:
@@ -143,6 +115,7 @@ class JsonNode(LifecycleNode):
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        self.kind = name  # the name its parameters are declared for (a launch file may rename the node)
         self.diag = Diagnostics(self)
         self.start_error: Exception | None = None
 
@@ -224,20 +197,23 @@ class JsonNode(LifecycleNode):
             self.get_logger().error(f"{topic}: unexpected {type(err).__name__}: {err}\n{traceback.format_exc()}")
             self.diag.count("errors")
 
-    def param(self, name: str, default: Any, description: str) -> Any:
-        """Declare a read-only parameter with a description and return its value."""
-        kinds = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-                 float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
-        # A float also accepts an integer (`step_duration_s:=0`), so its type is checked here.
-        number = isinstance(default, float)
-        desc = ParameterDescriptor(name=name, type=kinds[type(default)], description=description, read_only=True,
-                                   dynamic_typing=number)
-        value = self.declare_parameter(name, default, desc).value
-        if number:
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise OegError(f"parameter {name} must be a number, not {value!r}")
-            value = float(value)
-        return value
+    def param(self, name: str) -> Any:
+        """Declare one parameter of this node from the table in ros/params.py (once) and return its value."""
+        spec = params.specs_of(self.kind)[name]
+        if not self.has_parameter(name):
+            kinds = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+                     float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+            # A float also accepts an integer (`step_duration_s:=0`): its type is checked by spec.check.
+            desc = ParameterDescriptor(
+                name=name, type=kinds[spec.type], description=spec.description(), read_only=spec.read_only,
+                dynamic_typing=spec.type is float,
+                additional_constraints=f"one of: {', '.join(spec.choices)}" if spec.choices else "")
+            self.declare_parameter(name, spec.default_value(), desc)
+        return spec.check(self.get_parameter(name).value)
+
+    def params(self) -> dict[str, Any]:
+        """Declare every parameter the table gives this node and return their values by name."""
+        return {name: self.param(name) for name in params.specs_of(self.kind)}
 
 
 Job = tuple[str, Callable[..., None], tuple[Any, ...]]
@@ -315,8 +291,7 @@ def main_for(factory: Callable[[], JsonNode], name: str, argv: list[str] | None 
     try:
         try:
             node = factory()
-            autostart = node.param("autostart", True, "configure and activate at start (false: wait for a "
-                                   "lifecycle manager to call ~/change_state)")
+            autostart = node.param("autostart")
             if autostart:
                 node.bring_up()
         except OegError as err:

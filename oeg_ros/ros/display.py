@@ -19,7 +19,7 @@ from typing import Any
 
 from oeg_ros.core.errors import UsageError
 from oeg_ros.human.display_state import DisplayState
-from oeg_ros.human.speech import OUTPUTS, Speaker
+from oeg_ros.human.speech import Speaker
 from oeg_ros.human.web import DisplayServer
 from oeg_ros.ros.common import JsonNode, main_for
 
@@ -31,13 +31,9 @@ class Display(JsonNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("display", **kwargs)
-        host = self.param("host", "127.0.0.1", "address the web page is served on (127.0.0.1: this machine only)")
-        port = self.param("port", 8040, "TCP port of the web page (0: any free port, logged)")
-        hold = self.param("hold_s", 5.0, "longest wait to show a running step whose explanation has not arrived")
-        speak = self.param("speak", False, "say each explanation with espeak-ng")
-        output = self.param("speech_output", "auto", f"{' or '.join(OUTPUTS)}: auto writes WAV files "
-                            "when there is no audio device")
-        folder = self.param("speech_dir", "", "folder of the WAV files (empty: <tmp>/oeg_ros_speech)")
+        par = self.params()
+        host, port, hold, speak, output, folder = (par[n] for n in ("host", "port", "hold_s", "speak", "speech_output",
+                                                                  "speech_dir"))
         if not 0 <= port <= 65535:
             raise UsageError(f"port must be within 0..65535, not {port}")
         self.state = DisplayState(hold_s=hold)

@@ -23,11 +23,9 @@ from oeg_ros import api
 from oeg_ros.core.errors import MessageError, UsageError
 from oeg_ros.core.model import Step, read_plan
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.receipts import Receipts
 from oeg_ros.protocol.timing import EventLog, StepClock
-from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for, run_mission
 
 
@@ -53,28 +51,24 @@ class RoverExecutor(JsonNode):
 
     def configure(self) -> None:
         """Read the parameters, load M^R and compute (or check) the robot plan; open the topics."""
-        d = demo_dir()
-        dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
-        prob = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
-        plan_file = self.param("plan_file", "", "IPC plan to execute (empty: compute an optimal plan)")
-        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
-        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
-        self.step_duration = self.param("step_duration_s", 1.0, "simulated duration of one step")
-        self.wait_for_explainer = self.param("wait_for_explainer", True, "wait for clearance before each step")
-        self.clearance_timeout = self.param("clearance_timeout_s", 120.0, "longest wait for a clearance")
-        self.announce_period = self.param("announce_period_s", 1.0, "re-announce a PENDING step this often")
-        self.fail_at_step = self.param("fail_at_step", -1, "inject a failure at this step of the first plan (-1 off)")
-        self.fail_every = self.param("fail_every", 0, "inject a failure every this many executed steps (0 off)")
-        self.missions = self.param("missions", 1, "run the mission this many times, each from the initial state")
-        self.min_subscribers = self.param("min_subscribers", 0, "start once /plan_step has this many subscribers")
-        self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
-        timeline = self.param("timeline_file", "", "append every step event here as JSON lines (empty: off)")
+        par = self.params()
+        self.step_duration = par["step_duration_s"]
+        self.wait_for_explainer = par["wait_for_explainer"]
+        self.clearance_timeout = par["clearance_timeout_s"]
+        self.announce_period = par["announce_period_s"]
+        self.fail_at_step = par["fail_at_step"]
+        self.fail_every = par["fail_every"]
+        self.missions = par["missions"]
+        self.min_subscribers = par["min_subscribers"]
+        self.discovery_timeout = par["discovery_timeout_s"]
+        dom, prob = par["robot_domain"], par["robot_problem"]
+        plan_file, timeline = par["plan_file"], par["timeline_file"]
         if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
             raise UsageError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
         if self.fail_every < 0 or self.missions < 1:
             raise UsageError("fail_every must be >= 0 and missions >= 1")
         self.robot = api.load_pair(dom, prob)[0]
-        self.oracle = self._given_oracle or api.make_oracle(planner, timeout)
+        self.oracle = self._given_oracle or api.make_oracle(par["planner"], par["planner_timeout_s"])
         given = read_plan(plan_file) if plan_file else None
         self.steps, self.cost = api.robot_plan(self.oracle, self.robot, given)
         self.get_logger().info(f"robot plan: {len(self.steps)} steps, cost {self.cost}")

@@ -23,13 +23,10 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from oeg_ros import api
-from oeg_ros.core.errors import UsageError
-from oeg_ros.core.explicability import MODES
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import answers, messages
-from oeg_ros.protocol.session import NODE_STRATEGIES, Clearance, Session
+from oeg_ros.protocol.session import Clearance, Session
 from oeg_ros.protocol.timing import EventLog
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for
@@ -48,10 +45,7 @@ class Explainer(JsonNode):
 
     def configure(self) -> None:
         """Read the parameters and both models; open the topics this node publishes."""
-        follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
-                            "run of the first plan adopted; '*': any run, the latest plan takes over")
-        timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
-                              "(empty: off; `oeg demo --timeline` draws them)")
+        follow, timeline = self.param("follow_run"), self.param("timeline_file")
         self.session = session_from_params(self, self._given_oracle, logger_of(self), follow=follow)
         self.oracle = self.session.oracle
         self.pub_explanation = self.json_publisher("/explanation")
@@ -226,18 +220,9 @@ def session_from_params(
     Return the Session they describe; plansys2_bridge builds its own with it.
     """
     d = demo_dir()
-    rd = node.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model M^R")
-    rp = node.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem of M^R")
-    hd = node.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of the human model M^H")
-    hp = node.param("human_problem", "", "PDDL problem of M^H (empty: the robot's)")
-    strategy = node.param("strategy", "oeg", f"one of {', '.join(NODE_STRATEGIES)}")
-    mode = node.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
-    planner = node.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
-    timeout = node.param("planner_timeout_s", 60.0, "seconds per planner call; on timeout a fallback is given")
-    phrases = node.param("phrases", "auto", "YAML narration phrases; empty: generic sentences; "
-                         "auto: the demo's phrases on the demo robot model, else generic")
-    if mode not in MODES:
-        raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
+    rd, rp, hd, hp = (node.param(n) for n in ("robot_domain", "robot_problem", "human_domain", "human_problem"))
+    strategy, mode, phrases = node.param("strategy"), node.param("explicability"), node.param("phrases")
+    planner, timeout = node.param("planner"), node.param("planner_timeout_s")
     if phrases == "auto":
         demos = [(d / f).resolve() for f in ("demo_robot_domain.pddl", "demo_temporal_robot_domain.pddl")]
         demo = Path(rd).resolve() in demos

@@ -14,18 +14,14 @@ from collections.abc import Callable
 from typing import Any
 
 from oeg_ros import api
-from oeg_ros.core.errors import PlannerError, UsageError
-from oeg_ros.core.explicability import MODES
+from oeg_ros.core.errors import PlannerError
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.human.observer import Observer, prediction_line, summary_line
-from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
 from oeg_ros.recording import transcript
-from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, Worker, main_for
 from oeg_ros.ros.mock_human_plansys2 import Plansys2Watch
 
-SOURCES = ("oeg", "plansys2")
 PLAN_WAIT_S = 2.0  # a /plan overtaken by its steps is already queued or about to be taken
 
 
@@ -41,27 +37,13 @@ class MockHuman(JsonNode):
 
     def configure(self) -> None:
         """Read the parameters and the human model; open /human/feedback."""
-        d = demo_dir()
-        hd = self.param("human_domain", str(d / "demo_human_domain.pddl"), "PDDL domain of this human's model")
-        hp = self.param("human_problem", "", "PDDL problem of this human's model (empty: the robot's)")
-        rd = self.param("robot_domain", str(d / "demo_robot_domain.pddl"),
-                        "robot domain: gives the vocabulary explanations use")
-        rp = self.param("robot_problem", str(d / "demo_problem.pddl"), "robot problem")
-        planner = self.param("planner", PLANNERS[0], f"optimal planner: {' or '.join(PLANNERS)}")
-        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
-        mode = self.param("explicability", MODES[0], f"{' or '.join(MODES)} (docs/semantics.md)")
-        self.transcript = self.param("transcript", False, "print the person's view on stdout")
-        follow = self.param("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the "
-                            "run of the first plan seen; '*': any run")
-        self.explanation_wait = self.param("explanation_wait_s", 10.0,
-                                           "longest wait for a message another one overtook (e.g. the "
-                                           "explanation the executor says was given for a step)")
-        if mode not in MODES:
-            raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
-        self.source = self.param("source", "oeg", "whose executor to watch: oeg (rover_executor's /plan, "
-                                 "/plan_step) or plansys2 (PlanSys2's executing_plan, action_execution_info)")
-        if self.source not in SOURCES:
-            raise UsageError(f"source must be one of {', '.join(SOURCES)}, not {self.source!r}")
+        par = self.params()
+        rd, rp, hd, hp = par["robot_domain"], par["robot_problem"], par["human_domain"], par["human_problem"]
+        planner, timeout = par["planner"], par["planner_timeout_s"]
+        mode, follow = par["explicability"], par["follow_run"]
+        self.transcript = par["transcript"]
+        self.explanation_wait = par["explanation_wait_s"]
+        self.source = par["source"]
         robot, human = api.load_pair(rd, rp, hd, hp or None)
         # PlanSys2's plans need not be optimal in M^R: judge them with the robot's regrets.
         self.observer = Observer(human, self._given_oracle or api.make_oracle(planner, timeout), mode, follow,

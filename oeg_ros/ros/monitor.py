@@ -46,7 +46,7 @@ class Monitor:
         self.diag: dict[str, dict[str, str]] = {}
         for topic in ("/plan", "/plan_step", "/explanation", "/human/feedback"):
             self.node.create_subscription(String, topic, self._on(topic), READ_QOS[topic])
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, READ_QOS["/diagnostics"])
 
     def _on(self, topic: str) -> Callable[[Any], None]:
         schema = messages.TOPICS[topic]

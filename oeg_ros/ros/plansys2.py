@@ -1,9 +1,7 @@
 """PlanSys2's topics as oeg_ros nodes use them: names, QoS, message types, conversions.
 
-The QoS are those of PlanSys2's ExecutorNode (jazzy-devel): ``executing_plan``
-is ``rclcpp::QoS(100).transient_local()`` (reliable, transient local, depth
-100) and ``action_execution_info`` is depth 100 (reliable, volatile). The
-types come from plansys2_msgs: PlanSys2's own when a ROS installation has it,
+The names and QoS are those of PlanSys2's ExecutorNode, from the table in
+:mod:`oeg_ros.ros.qos`. The types come from plansys2_msgs: PlanSys2's own when a ROS installation has it,
 else the copy that ./dev builds into .venv (interfaces/plansys2_msgs).
 """
 
@@ -11,21 +9,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 from oeg_ros.core.errors import UsageError
 from oeg_ros.protocol.plansys2 import Item
+from oeg_ros.ros.qos import ACTION_EXECUTION_INFO, EXECUTING_PLAN, profile
 
-EXECUTING_PLAN = "executing_plan"
-ACTION_EXECUTION_INFO = "action_execution_info"
-EXECUTING_PLAN_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-ACTION_EXECUTION_INFO_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=100,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE,
-)
+__all__ = ["ACTION_EXECUTION_INFO", "ACTION_EXECUTION_INFO_QOS", "EXECUTING_PLAN", "EXECUTING_PLAN_QOS",
+           "items_of", "msg_types", "report_of"]
+
+EXECUTING_PLAN_QOS = profile(EXECUTING_PLAN)
+ACTION_EXECUTION_INFO_QOS = profile(ACTION_EXECUTION_INFO)
 
 
 def msg_types() -> tuple[Any, Any, Any]:

@@ -49,8 +49,7 @@ class Plansys2Bridge(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("plansys2_bridge", **kwargs)
-        plan_topic = self.param("executing_plan_topic", EXECUTING_PLAN, "PlanSys2's plan topic")
-        info_topic = self.param("action_execution_info_topic", ACTION_EXECUTION_INFO, "PlanSys2's progress topic")
+        plan_topic, info_topic = self.param("executing_plan_topic"), self.param("action_execution_info_topic")
         self.session = session_from_params(self, oracle, logger_of(self))
         Plan, _, Info = msg_types()
         self.follower = Follower()
@@ -64,8 +63,7 @@ class Plansys2Bridge(JsonNode):
             self.diag.set_count(key, 0)
         self.create_subscription(Plan, plan_topic, self.on_plan, EXECUTING_PLAN_QOS)
         self.create_subscription(Info, info_topic, self.on_info, ACTION_EXECUTION_INFO_QOS)
-        if self.param("warm_up", True, "solve M^R and M^H from their initial states at start (the first "
-                                       "questions of any plan's scan), so the first explanations are not late"):
+        if self.param("warm_up"):
             self.worker.put("warm-up", self._warm_up)
 
     def close(self) -> None:

@@ -24,9 +24,7 @@ from oeg_ros import api
 from oeg_ros.core.errors import UsageError
 from oeg_ros.core.model import Step, read_plan
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.plansys2 import Item, Status
-from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for, run_mission
 from oeg_ros.ros.plansys2 import (
     ACTION_EXECUTION_INFO,
@@ -42,35 +40,30 @@ class SimulatedPlansys2Executor(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("plansys2_executor_sim", **kwargs)
-        d = demo_dir()
-        dom = self.param("robot_domain", str(d / "demo_robot_domain.pddl"), "PDDL domain of the robot model")
-        prob = self.param("robot_problem", str(d / "demo_problem.pddl"), "PDDL problem")
-        plan_file = self.param("plan_file", "", "plan to execute, any valid one (empty: compute an optimal plan)")
-        planner = self.param("planner", PLANNERS[0], f"planner: {' or '.join(PLANNERS)}")
-        timeout = self.param("planner_timeout_s", 60.0, "seconds per planner call")
-        self.step_duration = self.param("step_duration_s", 1.0, "how long each step really takes (0: at once)")
-        self.planned_step = self.param("planned_step_s", 1.0, "each step's duration in the published plan")
-        self.start_delay = self.param("start_delay_s", 0.0, "seconds between publishing the plan and its first step")
-        self.fail_at_step = self.param("fail_at_step", -1, "fail this step of the first plan, then replan (-1 off)")
-        self.min_subscribers = self.param("min_subscribers", 0,
-                                          "start once action_execution_info has this many subscribers")
-        self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
-        if self.step_duration < 0 or self.planned_step <= 0 or self.start_delay < 0:
-            raise UsageError("step_duration_s and start_delay_s must be >= 0, planned_step_s > 0")
-        self.robot = api.load_pair(dom, prob)[0]
-        self.oracle = oracle or api.make_oracle(planner, timeout)
-        given = read_plan(plan_file) if plan_file else None
-        # PlanSys2 runs whatever valid plan its planner found: optimal or not.
-        self.steps, _ = api.robot_plan(self.oracle, self.robot, given, allow_suboptimal=True)
-        self.Plan, self.PlanItem, self.Info = msg_types()
-        self.pub_plan = self.create_publisher(self.Plan, EXECUTING_PLAN, EXECUTING_PLAN_QOS)
-        self.pub_info = self.create_publisher(self.Info, ACTION_EXECUTION_INFO, ACTION_EXECUTION_INFO_QOS)
+        self._given_oracle = oracle
         self.done = threading.Event()
         self.exit_code = 0
         self._lock = threading.Lock()
         self._infos: list[Any] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._mission_guarded, name="mission", daemon=True)
+
+    def configure(self) -> None:
+        """Read the parameters, load M^R and compute (or check) the plan; open PlanSys2's topics."""
+        par = self.params()
+        self.step_duration, self.planned_step = par["step_duration_s"], par["planned_step_s"]
+        self.start_delay, self.fail_at_step = par["start_delay_s"], par["fail_at_step"]
+        self.min_subscribers, self.discovery_timeout = par["min_subscribers"], par["discovery_timeout_s"]
+        if self.step_duration < 0 or self.planned_step <= 0 or self.start_delay < 0:
+            raise UsageError("step_duration_s and start_delay_s must be >= 0, planned_step_s > 0")
+        self.robot = api.load_pair(par["robot_domain"], par["robot_problem"])[0]
+        self.oracle = self._given_oracle or api.make_oracle(par["planner"], par["planner_timeout_s"])
+        given = read_plan(par["plan_file"]) if par["plan_file"] else None
+        # PlanSys2 runs whatever valid plan its planner found: optimal or not.
+        self.steps, _ = api.robot_plan(self.oracle, self.robot, given, allow_suboptimal=True)
+        self.Plan, self.PlanItem, self.Info = msg_types()
+        self.pub_plan = self.create_publisher(self.Plan, EXECUTING_PLAN, EXECUTING_PLAN_QOS)
+        self.pub_info = self.create_publisher(self.Info, ACTION_EXECUTION_INFO, ACTION_EXECUTION_INFO_QOS)
         self.create_timer(1.0, self._publish_infos)  # PlanSys2's executor reports once a second
 
     def activate(self) -> None:

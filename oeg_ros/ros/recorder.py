@@ -16,15 +16,13 @@ from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.qos import QoSProfile
 from std_msgs.msg import String
 
 from oeg_ros.core.errors import UsageError
 from oeg_ros.recording.recording import TOPIC_TYPES, Recording
-from oeg_ros.ros.common import QOS, JsonNode, main_for
+from oeg_ros.ros.common import READ_QOS, JsonNode, main_for
 
 TYPES = {"std_msgs/msg/String": String, "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray}
-DIAGNOSTICS_QOS = QoSProfile(depth=100)  # what every node's /diagnostics publisher offers (reliable, volatile)
 
 
 class Recorder(JsonNode):
@@ -32,18 +30,15 @@ class Recorder(JsonNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        path = self.param("file", "", "MCAP file to write (required; overwritten)")
-        diagnostics = self.param("diagnostics", True, "also record /diagnostics")
-        self.stop_on_summary = self.param("stop_on_summary", False,
-                                          "finish the file and exit once the mock human's summary is recorded")
+        par = self.params()
+        path, diagnostics, self.stop_on_summary = par["file"], par["diagnostics"], par["stop_on_summary"]
         if not path:
             raise UsageError("parameter file is required: the MCAP file to write, e.g. -p file:=run.mcap")
         topics = {t: ty for t, ty in TOPIC_TYPES.items() if diagnostics or t != "/diagnostics"}
         self.recording = Recording(path, topics)
         for topic, type_name in topics.items():
-            qos = QOS.get(topic, DIAGNOSTICS_QOS)
-            self.create_subscription(TYPES[type_name], topic, self._writer(topic), qos,  # type: ignore[arg-type]
-                                     raw=True)
+            self.create_subscription(TYPES[type_name], topic, self._writer(topic),  # type: ignore[arg-type]
+                                     READ_QOS[topic], raw=True)
         self.get_logger().info(f"recording {len(topics)} topics to {path}")
 
     def _writer(self, topic: str) -> Callable[[bytes, Any], None]:

@@ -9,6 +9,7 @@ its own ROS_DOMAIN_ID with discovery limited to this machine, so two demos
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import random
@@ -27,7 +28,7 @@ from oeg_ros.core.explicability import MODES
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.protocol.timing import StepClock, read_events
-from oeg_ros.resources import demo_dir
+from oeg_ros.ros import params
 from oeg_ros.tools.args import positive_float
 
 SUMMARY = re.compile(r"^summary: steps=(\d+) explanations=(\d+) features=(\d+) surprises=(\d+)(?: late=(\d+))?$")
@@ -39,18 +40,22 @@ RECORDER_WAIT_S = 30.0  # longest wait for the recorder to finish its file once 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = subparsers.add_parser("demo", help="run executor, explainer and mock human on ROS 2 and narrate the plan")
-    d = demo_dir()
-    p.add_argument("--robot-domain", default=str(d / "demo_robot_domain.pddl"), help="robot's PDDL domain (M^R)")
-    p.add_argument("--robot-problem", default=str(d / "demo_problem.pddl"), help="robot's PDDL problem")
-    p.add_argument("--human-domain", default=str(d / "demo_human_domain.pddl"), help="human's PDDL domain (M^H)")
+    # The nodes' own defaults (ros/params.py), where the demo uses the same.
+    node, ex, disp = (functools.partial(params.default, n)
+                      for n in (params.EXPLAINER, params.EXECUTOR, params.DISPLAY))
+    p.add_argument("--robot-domain", default=node("robot_domain"), help="robot's PDDL domain (M^R)")
+    p.add_argument("--robot-problem", default=node("robot_problem"), help="robot's PDDL problem")
+    p.add_argument("--human-domain", default=node("human_domain"), help="human's PDDL domain (M^H)")
     p.add_argument("--human-problem", default=None, help="human's PDDL problem (default: the robot's)")
-    p.add_argument("--strategy", choices=NODE_STRATEGIES, default="oeg", help="'none' shows what would surprise")
-    p.add_argument("--explicability", choices=MODES, default=MODES[0])
+    p.add_argument("--strategy", choices=NODE_STRATEGIES, default=node("strategy"),
+                   help="'none' shows what would surprise")
+    p.add_argument("--explicability", choices=MODES, default=node("explicability"))
     p.add_argument("--phrases", default=None, help="YAML narration phrases (default: the demo's, on the demo models)")
-    p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
+    p.add_argument("--planner", choices=PLANNERS, default=node("planner"))
     p.add_argument("--planner-timeout", type=positive_float, default=120.0, help="seconds per planner call")
-    p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
-    p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
+    p.add_argument("--step-duration", type=float, default=ex("step_duration_s"), help="simulated seconds per step")
+    p.add_argument("--fail-at-step", type=int, default=ex("fail_at_step"),
+                   help="inject a failure at this step (replan)")
     p.add_argument("--clearance-timeout", type=positive_float, default=900.0,
                    help="longest wait of the executor for the explainer, per step")
     p.add_argument("--executor", choices=EXECUTORS, default="oeg",
@@ -65,10 +70,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--run-timeout", type=positive_float, default=900.0, help="give up after this many seconds")
     p.add_argument("--verbose", action="store_true", help="also show the nodes' logs")
     p.add_argument("--display", action="store_true", help="also run the live display and open it in a browser")
-    p.add_argument("--display-port", type=int, default=8040, help="port of the live display (0: any free one)")
+    p.add_argument("--display-port", type=int, default=disp("port"), help="port of the live display (0: any free one)")
     p.add_argument("--speak", action="store_true",
                    help="say each explanation with espeak-ng (WAV files in --speech-dir without an audio device)")
-    p.add_argument("--speech-dir", default="", help="folder of the WAV files (default: <tmp>/oeg_ros_speech)")
+    p.add_argument("--speech-dir", default=disp("speech_dir"),
+                   help="folder of the WAV files (default: <tmp>/oeg_ros_speech)")
     p.add_argument("--timeline", default=None, metavar="FILE.png",
                    help="draw when each step was announced, cleared, started and finished, and when the "
                         "explainer's planner calls ran")
