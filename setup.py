@@ -26,7 +26,7 @@ setup(
         "aiohttp",
         "mcap", "mcap-ros2-support", "dask", "distributed",
     ],
-    extras_require={"report": ["matplotlib"]},
+    extras_require={"report": ["matplotlib"], "docs": ["mkdocs", "mkdocs-material"]},
     zip_safe=True,
     maintainer="oeg_ros developers",
     maintainer_email="oeg-ros@example.org",

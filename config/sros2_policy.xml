@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!--
-  SROS2 access-control policy for the oeg_ros nodes (README: "Running under ROS 2 security").
+  SROS2 access-control policy for the oeg_ros nodes (docs/security.md: "ROS 2 security (SROS2)").
   Each node runs in its own enclave and may publish and subscribe only what its role needs.
   /human_model/update is published by an operator enclave only. Generate keys and signed
   permissions with:  ros2 security generate_artifacts -k <keystore> -p config/sros2_policy.xml

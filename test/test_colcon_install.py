@@ -142,7 +142,7 @@ def test_each_installed_node_starts_and_stops_on_sigint(
 def test_installed_nodes_given_a_bad_parameter_exit_with_the_documented_code(install: Any, tmp_path: Path) -> None:
     prefix, env = install
     env = dict(env, ROS_DOMAIN_ID=str(domain_id()))
-    cases = {  # README, "Running the nodes yourself": 2 usage, 3 bad model, 4 bad plan
+    cases = {  # docs/ros.md, "Parameters": 2 usage, 3 bad model, 4 bad plan
         "explainer": (["-p", "strategy:=magic"], 2),
         "mock_human": (["-p", f"human_domain:={tmp_path / 'nope.pddl'}"], 3),
         "rover_executor": (["-p", f"plan_file:={tmp_path / 'nope.plan'}"], 4),

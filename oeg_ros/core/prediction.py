@@ -1,4 +1,4 @@
-"""The seed paper's human-study measure, computed for a model of the human (README: "The human-study measure").
+"""The seed paper's human-study measure, computed for a model of the human (docs/benchmarks.md).
 
 The paper asks people to predict the robot's plan and reports the share of
 the robot's actions that also appear in their prediction (OEG 0.783, MCE

@@ -270,7 +270,7 @@ class Observer:
     def predict(self, plan_id: str, index: int) -> float:
         """Return share_k for step ``index``: how much of the robot's rest the human predicts now (counted).
 
-        Called after :meth:`judge` with the same model (README: "The human-study measure").
+        Called after :meth:`judge` with the same model (docs/benchmarks.md: "The human-study measure").
         """
         self.check_plan(plan_id)
         if self._judge is None or not 0 <= index < len(self.steps):

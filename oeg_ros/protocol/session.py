@@ -81,7 +81,7 @@ class Session:
         self.narrator = narrator or Narrator(robot)
         self.delta = frozenset(delta(robot, human))
         self.known: set[Change] = set()
-        self.tracker = PlanTracker(follow)  # whose plans are adopted; which are stale (README: the rule)
+        self.tracker = PlanTracker(follow)  # whose plans are adopted; which are stale (docs/ros.md: the rule)
         self.prefix: tuple[Step, ...] = ()
         self.steps: tuple[Step, ...] = ()
         self.given: dict[int, Explanation] = {}

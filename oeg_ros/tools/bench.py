@@ -72,7 +72,7 @@ class Row:
     wall_s: float = 0.0
     steps: tuple[int, ...] = ()
     minimal: bool = True  # False: some part is the complete fallback (mode plan only)
-    predicted_share: float | None = None  # the human-study measure (README), when asked for and in time
+    predicted_share: float | None = None  # the human-study measure (docs/benchmarks.md), when asked for and in time
     cpu_s: float = 0.0  # CPU of this process and its reaped planner processes: the load-independent figure
 
 

@@ -188,7 +188,7 @@ def predicted(r: Row) -> str:
 def prediction_table(sec: Section) -> list[str]:
     """The human-study measure per strategy and mode (mean over the problems that finished) beside the paper's."""
     lines = ["Human-study measure: the mean share of the robot's remaining actions that the human model predicts "
-             "(README, \"The human-study measure\"); the paper's people: OEG 0.783, MCE 0.753.", "",
+             "(docs/benchmarks.md, \"The human-study measure\"); the paper's people: OEG 0.783, MCE 0.753.", "",
              "| run | predicted share | problems | paper |", "|---|---|---|---|"]
     for mode in _modes(sec):
         for strategy in _strategies(sec):
