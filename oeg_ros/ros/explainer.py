@@ -45,6 +45,7 @@ class Explainer(JsonNode):
 
     def configure(self) -> None:
         """Read the parameters and both models; open the topics this node publishes."""
+        self.params()  # declare all of the table's parameters for this node at once (ros2 param list)
         follow, timeline = self.param("follow_run"), self.param("timeline_file")
         self.session = session_from_params(self, self._given_oracle, logger_of(self), follow=follow)
         self.oracle = self.session.oracle

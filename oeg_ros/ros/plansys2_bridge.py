@@ -49,6 +49,7 @@ class Plansys2Bridge(JsonNode):
 
     def __init__(self, oracle: Oracle | None = None, **kwargs: Any) -> None:
         super().__init__("plansys2_bridge", **kwargs)
+        self.params()  # declare all of the table's parameters for this node at once (ros2 param list)
         plan_topic, info_topic = self.param("executing_plan_topic"), self.param("action_execution_info_topic")
         self.session = session_from_params(self, oracle, logger_of(self))
         Plan, _, Info = msg_types()

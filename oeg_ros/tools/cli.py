@@ -26,7 +26,7 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 
 def add_planner_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--planner", choices=PLANNERS, default="symk")
+    p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--timeout", type=positive_float, default=600.0, help="seconds per planner call")
     p.add_argument("--jobs", type=positive_int, default=1, help="planner calls in parallel")
 
