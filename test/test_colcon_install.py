@@ -142,7 +142,7 @@ def test_each_installed_node_starts_and_stops_on_sigint(
 def test_installed_nodes_given_a_bad_parameter_exit_with_the_documented_code(install: Any, tmp_path: Path) -> None:
     prefix, env = install
     env = dict(env, ROS_DOMAIN_ID=str(domain_id()))
-    cases = {  # README, "Running the nodes yourself": 2 usage, 3 bad model, 4 bad plan
+    cases = {  # docs/ros.md, "Parameters": 2 usage, 3 bad model, 4 bad plan
         "explainer": (["-p", "strategy:=magic"], 2),
         "mock_human": (["-p", f"human_domain:={tmp_path / 'nope.pddl'}"], 3),
         "rover_executor": (["-p", f"plan_file:={tmp_path / 'nope.plan'}"], 4),
@@ -200,19 +200,10 @@ def stand_ins(share: Path) -> dict[str, types.ModuleType]:
 
 
 def declared_parameters(node: str) -> set[str]:
-    """Return the names a node declares with ``.param("name", ...)``, read from its source and common.py.
+    """Return the names a node declares: the table of oeg_ros/ros/params.py (test_params.py checks the nodes use it)."""
+    from oeg_ros.ros import params
 
-    common.py declares what every node has (``autostart``, in main_for).
-    """
-    source = ROOT / "oeg_ros" / "ros" / f"{'executor' if node == 'rover_executor' else node}.py"
-    assert source.is_file(), source
-    names = set()
-    text = source.read_text() + "\n" + (ROOT / "oeg_ros" / "ros" / "common.py").read_text()
-    for call in ast.walk(ast.parse(text)):
-        if (isinstance(call, ast.Call) and isinstance(call.func, ast.Attribute) and call.func.attr == "param"
-                and call.args and isinstance(call.args[0], ast.Constant)):
-            names.add(call.args[0].value)
-    return names
+    return set(params.specs_of(node))
 
 
 def entry_points() -> set[str]:
