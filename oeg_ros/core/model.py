@@ -289,6 +289,11 @@ def check_steps(model: Model, plan: Sequence[Step]) -> None:
                 raise PlanError(f"plan step {i} {step.text()}: {arg} is a {typ_of[arg]}, {param} must be a {typ}")
 
 
+def objects_of_type(model: Model, typ: str) -> tuple[str, ...]:
+    """Return the objects of ``model`` whose type is ``typ`` or a subtype of it, in declaration order."""
+    return tuple(o for o, t in model.objects if _is_subtype(model, t, typ))
+
+
 def _is_subtype(model: Model, sub: str, sup: str) -> bool:
     parents = dict(model.types)
     seen: str | None = sub

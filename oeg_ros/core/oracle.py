@@ -75,13 +75,16 @@ class Oracle:
 
     # -- public API -------------------------------------------------------
     def h(
-        self, model: Model, state: State, hints: Iterable[Sequence[Step]] = (), lower: int = 0
+        self, model: Model, state: State, hints: Iterable[Sequence[Step]] = (), lower: int = 0,
+        deadline: float | None = None,
     ) -> PlanResult:
         """Return an optimal plan of ``model`` from ``state`` (or UNSOLVABLE).
 
         ``hints`` are plans known to be worth trying as upper bounds (e.g.
         the rest of the robot's plan); ``lower`` is a lower bound the caller
-        knows (e.g. h*(s) - c(a) for a successor of s). Raise
+        knows (e.g. h*(s) - c(a) for a successor of s). ``deadline``
+        (``time.monotonic()``) bounds this query's call besides the oracle's
+        own: a question answered alongside the scan has its own budget. Raise
         :class:`PlannerError` on a timeout or a crash: the caller cannot
         decide anything without h*.
         """
@@ -102,7 +105,7 @@ class Oracle:
                         return derived
         # The cheapest plan known goes to the call: a bounded search then only
         # has to prove that nothing is cheaper.
-        return self._call(model, key, returned=False, known=best)
+        return self._call(model, key, returned=False, known=best, deadline=deadline)
 
     def cheaper(
         self, model: Model, state: State, cost: int, hints: Iterable[Sequence[Step]] = (), lower: int = 0
@@ -207,14 +210,15 @@ class Oracle:
 
     # -- internals --------------------------------------------------------
     def _call(self, model: Model, key: Key, returned: bool, backend: Backend | None = None,
-              known: Known | None = None, below: int | None = None) -> PlanResult:
+              known: Known | None = None, below: int | None = None, deadline: float | None = None) -> PlanResult:
         """Make one planner call (an optimal plan, or with ``below`` any plan cheaper than it) and count it."""
         start = time.monotonic()
         budget = self.timeout
-        if self.deadline is not None:
-            budget = min(budget, self.deadline - start)
-            if budget <= 0:
-                raise PlannerError("time budget exhausted before the next planner call", timeout=True)
+        for end in (self.deadline, deadline):
+            if end is not None:
+                budget = min(budget, end - start)
+        if budget <= 0:
+            raise PlannerError("time budget exhausted before the next planner call", timeout=True)
         run = backend or self.backend
         if below is not None:
             res = run.below(model, key[1], budget, below)  # type: ignore[attr-defined]

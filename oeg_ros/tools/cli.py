@@ -7,38 +7,13 @@ import json
 import signal
 import sys
 import threading
-import time
 from collections.abc import Sequence
 
 from oeg_ros.core.errors import Exit, OegError, exit_code
 from oeg_ros.core.explicability import MODES
 from oeg_ros.core.strategies import STRATEGIES
-from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.planners.pools import CLUSTER_HELP
-from oeg_ros.tools.args import positive_float, positive_int
-
-
-def add_model_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robot-domain", required=True, help="robot's PDDL domain (M^R)")
-    p.add_argument("--robot-problem", required=True, help="robot's PDDL problem")
-    p.add_argument("--human-domain", default=None, help="human's domain (default: the robot's)")
-    p.add_argument("--human-problem", default=None, help="human's problem (default: the robot's)")
-
-
-def add_planner_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--planner", choices=PLANNERS, default="symk")
-    p.add_argument("--timeout", type=positive_float, default=600.0, help="seconds per planner call")
-    p.add_argument("--jobs", type=positive_int, default=1, help="planner calls in parallel")
-
-
-def progress_printer(enabled: bool):  # type: ignore[no-untyped-def]
-    start = time.monotonic()
-
-    def emit(msg: str) -> None:
-        if enabled:
-            print(f"[oeg {time.monotonic() - start:7.1f}s] {msg}", file=sys.stderr, flush=True)
-
-    return emit
+from oeg_ros.tools.args import add_model_args, add_planner_args, progress_printer
 
 
 def cmd_explain(args: argparse.Namespace) -> int:
@@ -135,9 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_args(pl)
     pl.set_defaults(func=cmd_plan)
 
-    from oeg_ros.tools import bench, demo, replay, report, soak
+    from oeg_ros.tools import ask, bench, demo, replay, report, soak
 
-    for tool in (bench, report, demo, replay, soak):
+    for tool in (bench, report, demo, replay, soak, ask):
         tool.add_parser(sub)
     return ap
 
