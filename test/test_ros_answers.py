@@ -7,8 +7,9 @@ from typing import Any
 import pytest
 from test_ros_session import BASE, PLAN, pair, session  # noqa: F401 - pair is a fixture
 
+from oeg_ros.core.model import Step
 from oeg_ros.protocol import messages
-from oeg_ros.protocol.answers import About, answer
+from oeg_ros.protocol.answers import About, Kind, Question, answer, ask, prepare, record
 from oeg_ros.protocol.session import Session
 
 
@@ -24,7 +25,8 @@ def cleared(pair: tuple[Any, Any], upto: int) -> Session:  # noqa: F811
 def test_past_step_answer_gives_the_changes_that_made_it_explicable(pair: tuple[Any, Any]) -> None:  # noqa: F811
     a = answer(cleared(pair, 5), "run-1", 3)
     assert a.about is About.EXPLAINED and a.changes == (BASE,)
-    assert a.sentence.startswith("Why move rover0, w1 and w0? I told you before it: ")
+    assert a.sentence.startswith("Why move rover0, w1 and w0? I do it so that ")
+    assert "I told you before it: " in a.sentence
     assert "base" in a.sentence
     payload = a.payload()
     messages.validate("explanation", payload)
@@ -82,4 +84,66 @@ def test_future_step_the_scan_has_not_decided_yet_is_unknown(pair: tuple[Any, An
     s = cleared(pair, 1)  # the anytime scan has decided steps 0..1 only: no planner call to answer
     assert not s.schedule.decided(3)
     a = answer(s, "run-1", 3)
-    assert a.about is About.UNKNOWN and "not worked that out yet" in a.sentence
+    assert a.about is About.UNKNOWN and "not worked out yet" in a.sentence
+
+
+def test_why_says_what_the_step_is_for_with_its_causal_links(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    a = answer(cleared(pair, 2), "run-1", 1)  # move to w1: at w1 is what take_image and communicate need there
+    assert a.result["enables"] == [{"atom": "(at rover0 w1)", "step": 2}, {"atom": "(at rover0 w1)", "step": 3}]
+    assert "which I need to take image rover0, cam0 and w1" in a.sentence and "one of my goals" in a.sentence
+    payload = a.payload()
+    messages.validate("explanation", payload)
+    assert payload["question"] == "why" and payload["result"]["kind"] == "why"
+
+
+def test_what_next_lists_the_coming_steps_with_which_will_be_explained(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = cleared(pair, 1)
+    early = ask(s, Question("run-1", 1, Kind.WHAT_NEXT))
+    assert [st["explained"] for st in early.result["steps"]][-1] is None, "steps not decided yet are not claimed"
+    while s.has_work():
+        s.work()
+    a = ask(s, Question("run-1", 1, Kind.WHAT_NEXT))
+    assert [(st["index"], st["explained"]) for st in a.result["steps"]] == [
+        (1, False), (2, False), (3, True), (4, False), (5, False)]
+    assert a.sentence.startswith("What next? I will move rover0, w0 and w1, then ")
+    assert "1 of them will come with an explanation" in a.sentence
+    messages.validate("explanation", a.payload())
+
+
+def test_why_not_tells_the_difference_that_makes_the_foil_impossible_and_records_it(
+        pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = cleared(pair, 1)  # the person knows calibrating matters, not that sending needs the base
+    foil = Step("communicate", ("rover0", "w1", "w1"))
+    menu = ask(s, Question("run-1", 3, Kind.WHY_NOT))
+    assert {"action": "communicate", "args": ["rover0", "w1", "w1"]} in menu.result["options"]
+    assert {"action": "move", "args": ["rover0", "w1", "w0"]} not in menu.result["options"], "the step itself"
+    messages.validate("explanation", menu.payload())
+    a = prepare(s, Question("run-1", 3, Kind.WHY_NOT, foil)).run()
+    assert a.about == "impossible" and a.told == (BASE,) and a.result["unmet"] == ["(base w1)"]
+    assert a.sentence.startswith("Why not communicate rover0, w1 and w1? I cannot do that then")
+    payload = a.payload()
+    messages.validate("explanation", payload)
+    assert payload["question"] == "why_not" and payload["told"] == [BASE.to_json()]
+    assert record(s, a) == [BASE] and BASE in s.known
+    while s.has_work():
+        s.work()
+    assert [s.clear("run-1", k).explanation for k in (1, 2, 3)] == [None, None, None], "told once, not again"
+
+
+def test_why_not_past_its_budget_is_not_sure(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = cleared(pair, 1)
+    a = prepare(s, Question("run-1", 3, Kind.WHY_NOT, Step("calibrate", ("rover0", "cam0", "w1"))), 0.0).run()
+    assert a.about == "not_sure" and "I am not sure" in a.sentence and a.told == ()
+    messages.validate("explanation", a.payload())
+
+
+def test_questions_are_parsed_with_why_as_the_default_and_a_bad_foil_is_refused(pair: tuple[Any, Any]) -> None:  # noqa: F811
+    assert Question.from_payload({"plan_id": "run-1", "step": 2}) == Question("run-1", 2, Kind.WHY)
+    with pytest.raises(messages.MessageError, match="names no foil"):
+        Question.from_payload({"plan_id": "run-1", "step": 2, "kind": "why",
+                               "foil": {"action": "move", "args": []}})
+    messages.validate("human_question", {"plan_id": "r-1", "step": 2, "kind": "why_not",
+                                         "foil": {"action": "move", "args": ["rover0", "w0", "w1"]}})
+    s = cleared(pair, 1)
+    with pytest.raises(messages.MessageError, match="why_not foil \\(fly rover0\\): unknown action 'fly'"):
+        prepare(s, Question("run-1", 3, Kind.WHY_NOT, Step("fly", ("rover0",))))

@@ -380,6 +380,21 @@ class Session:
                 self._restart(self._next_index())
             return fresh
 
+    def tell(self, changes: Iterable[Change]) -> list[Change]:
+        """Note changes an answer told the person (a why-not); rescan the rest of the plan if any is news.
+
+        Like :meth:`learn`, but an answer is not a request: nothing new, or
+        an answer about a plan since replaced, is no error.
+        """
+        with self._lock:
+            fresh = [c for c in changes if c in self.delta and c not in self.known]
+            if fresh:
+                self.known.update(fresh)
+                self._log("info", f"an answer told {len(fresh)} change(s); the rest of the plan is rescanned")
+                if self.plan_id is not None and self.broken is None:
+                    self._restart(self._next_index())
+            return fresh
+
     def _in_delta(self, changes: Iterable[Change], what: str) -> list[Change]:
         out = []
         for c in changes:
