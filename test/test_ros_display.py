@@ -119,6 +119,57 @@ def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
     assert (tmp_path / "display.png").stat().st_size > 10_000
 
 
+def test_browser_asks_why_not_about_an_upcoming_step_from_the_foils_offered_and_what_next(
+    world: tuple[Nodes, Recorder, dict[str, str]], browser: Any,  # noqa: F811
+) -> None:
+    from selenium.webdriver.common.by import By
+
+    nodes, rec, files = world
+    url = start_display(nodes)
+    browser.get(url)
+    wait_for(lambda: browser.find_element(By.ID, "connection").text == "live", 30, "the WebSocket")
+    models = {k: files[k] for k in ("robot_domain", "robot_problem")}
+    human = {**models, "human_domain": files["human_domain"]}
+    nodes.start("explainer", **human)
+    nodes.start("mock_human", **human)
+    # Long steps: steps 1.. stay upcoming while the person asks.
+    nodes.start("rover_executor", **models, plan_file=files["plan_file"], step_duration_s=120.0, min_subscribers=4,
+                clearance_timeout_s=RUN_TIMEOUT_S)
+    wait_for(lambda: any("running" in (e.get_attribute("class") or "") for e in
+                         browser.find_elements(By.ID, "step-0")), RUN_TIMEOUT_S, "step 0 running")
+    assert not browser.find_element(By.CSS_SELECTOR, "#step-0 button.why-not").is_displayed(), "it has started"
+    browser.find_element(By.CSS_SELECTOR, "#step-3 button.why-not").click()
+
+    def offered() -> Any:
+        return {b.text: b for b in browser.find_elements(By.CSS_SELECTOR, "#foils-3 button.foil")}
+
+    try:
+        foils = wait_for(offered, 60, "the foils offered for step 3")
+    except AssertionError as err:
+        raise AssertionError(f"{err}\n{nodes.log('explainer')[-3000:]}\n{nodes.log('display')}") from None
+    assert "(calibrate rover0 cam0 w1)" in foils and "(move rover0 w1 w0)" not in foils, "not the step itself"
+    foils["(calibrate rover0 cam0 w1)"].click()
+    answer = wait_for(lambda: (t := browser.find_element(By.ID, "answer").text).startswith("Why not") and t, 120,
+                      "the answer to Why not…?")
+    assert answer.startswith("Why not calibrate rover0, cam0 and w1? Starting with it, the best I could do takes "
+                             "3 steps, 1 more than my plan from here (2 steps).")
+    assert not browser.find_elements(By.ID, "foils-3"), "the menu closes once a foil is chosen"
+    assert "Why not? step 3:" in browser.find_element(By.ID, "history").text
+    browser.find_element(By.ID, "what-next").click()
+    wait_for(lambda: browser.find_element(By.ID, "answer").text.startswith("What next? I will "), 60,
+             "the answer to What next?")
+    rec.spin_until(lambda: len(rec.of("/explanation", kind="answer")) == 3, 30, "three answers")
+    options, why_not, what_next = rec.of("/explanation", kind="answer")
+    assert (options["answer"], why_not["answer"], what_next["answer"]) == ("options", "costlier", "next")
+    assert why_not["result"]["foil_cost"] == 3 and why_not["result"]["robot_cost"] == 2
+    plan_id = why_not["plan_id"]
+    assert rec.of("/human/question") == [
+        {"plan_id": plan_id, "step": 3, "kind": "why_not"},
+        {"plan_id": plan_id, "step": 3, "kind": "why_not", "foil": {"action": "calibrate",
+                                                                    "args": ["rover0", "cam0", "w1"]}},
+        {"plan_id": plan_id, "step": 1, "kind": "what_next"}]
+
+
 def test_display_on_a_busy_port_exits_with_a_usage_error_naming_it(world: tuple[Nodes, Recorder, dict[str, str]],  # noqa: F811
                                                                    ) -> None:
     import socket

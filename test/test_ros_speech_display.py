@@ -83,3 +83,19 @@ def test_answers_are_shown_apart_and_the_history_stays_bounded() -> None:
     for _ in range(HISTORY + 50):
         d.ingest("/human/feedback", {"kind": "verdict", "plan_id": "r-1", "step": STEP, "explicable": True})
     assert len(d.snapshot()["history"]) == HISTORY
+
+
+def test_a_why_not_menu_goes_to_the_pages_and_not_to_the_history_but_its_answer_does() -> None:
+    d = DisplayState()
+    d.ingest("/plan", PLAN)
+    base = {k: v for k, v in EXPL.items() if k != "minimal"}
+    foil = {"action": "go", "args": ["b", "a"]}
+    menu = {**base, "kind": "answer", "answer": "options", "question": "why_not", "changes": [],
+            "result": {"kind": "why_not", "step": 0, "options": [foil]}}
+    (ev,) = d.ingest("/explanation", menu)
+    assert (ev["type"], ev["question"], ev["options"]) == ("answer", "why_not", [foil])
+    assert d.snapshot()["history"] == []
+    verdict = {**base, "kind": "answer", "answer": "costlier", "question": "why_not", "changes": []}
+    (ev,) = d.ingest("/explanation", verdict)
+    assert ev["question"] == "why_not" and "options" not in ev
+    assert [h["answer"] for h in d.snapshot()["history"]] == ["costlier"]

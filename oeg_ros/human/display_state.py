@@ -72,7 +72,9 @@ class DisplayState:
         index = p["step"]["index"]
         if is_answer(p):
             ev = self._event("answer", plan_id=p["plan_id"], index=index, sentence=p["sentence"],
-                             answer=p["answer"])
+                             answer=p["answer"], question=p.get("question", "why"))
+            if p["answer"] == "options":  # the menu of a "Why not…?": not history, only for the page that asked
+                return [{**ev, "options": p.get("result", {}).get("options", [])}]
             self.history.append(ev)
             return [ev]
         self.explained[(p["plan_id"], index)] = p["sentence"]

@@ -7,7 +7,8 @@ the page loads nothing from the internet.
 
 WebSocket ``/ws``: the server sends a ``snapshot`` on connect, then every
 event of :class:`oeg_ros.human.display_state.DisplayState`; the page sends
-``{"type": "question", "plan_id": ..., "step": n}`` when "Why?" is clicked,
+``{"type": "question", "plan_id": ..., "step": n}`` when "Why?" is clicked
+(with ``kind`` and ``foil`` for "Why not…?" and "What next?"),
 which is checked against ``human_question.json`` and handed to
 ``on_question`` (the node publishes it on ``/human/question``).
 """
@@ -156,6 +157,8 @@ class DisplayServer:
             if not isinstance(data, dict) or data.get("type") != "question":
                 raise messages.MessageError("expected {\"type\": \"question\", \"plan_id\": ..., \"step\": n}")
             question = {"plan_id": data.get("plan_id"), "step": data.get("step")}
+            # "Why not…?" and "What next?" (docs/questions.md); no kind: "Why?"
+            question.update({k: data[k] for k in ("kind", "foil") if k in data})
             messages.validate("human_question", question)
             self.on_question(question)
         except (ValueError, messages.MessageError) as err:
@@ -165,4 +168,5 @@ class DisplayServer:
             self.rejected += 1
             return {"type": "error", "message": f"question not sent: {type(err).__name__}: {err}"[:300]}
         self.questions += 1
-        return {"type": "asked", "plan_id": question["plan_id"], "index": question["step"]}
+        return {"type": "asked", "plan_id": question["plan_id"], "index": question["step"],
+                "kind": question.get("kind", "why")}

@@ -8,11 +8,14 @@ stands (under the session's lock), so no callback ever waits on a planner.
 A step the scan has not decided yet is cleared by the scan thread the moment
 it is. The scan has its own thread rather than a callback group because it
 must progress whatever executor the node is added to (the in-process tests
-spin all nodes in one single-threaded executor).
+spin all nodes in one single-threaded executor). A why-not question needs
+planner calls, so it runs on a third thread (one question at a time, a
+bounded queue): answers never hold up a clearance.
 """
 
 from __future__ import annotations
 
+import queue
 import sys
 import threading
 import time
@@ -34,6 +37,8 @@ from oeg_ros.protocol.timing import EventLog
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for
 
+QUEUED_QUESTIONS = 8  # why-not questions waiting for the answer thread; more are refused (counted)
+
 
 class Explainer(JsonNode):
     """Explain the executor's plan to the human model, step by step."""
@@ -45,6 +50,8 @@ class Explainer(JsonNode):
         self._scanner: threading.Thread | None = None
         self._subscribed = False
         self._wake, self._stop = threading.Event(), threading.Event()
+        self._asked: queue.Queue[answers.Prepared | None] = queue.Queue(maxsize=QUEUED_QUESTIONS)
+        self._answerer: threading.Thread | None = None
 
     def configure(self) -> None:
         """Read the parameters and both models; open the topics this node publishes."""
@@ -52,6 +59,8 @@ class Explainer(JsonNode):
                             "run of the first plan adopted; '*': any run, the latest plan takes over")
         timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
                               "(empty: off; `oeg demo --timeline` draws them)")
+        self.question_budget = self.param("question_budget_s", answers.QUESTION_BUDGET_S, "planner seconds one "
+                                          "why-not answer may take; past them the answer says it is not sure")
         self.session = session_from_params(self, self._given_oracle, logger_of(self), follow=follow)
         self.oracle = self.session.oracle
         self.pub_explanation = self.json_publisher("/explanation")
@@ -77,13 +86,22 @@ class Explainer(JsonNode):
             self._stop.clear()
             self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
             self._scanner.start()
+        if self._answerer is None or not self._answerer.is_alive():
+            self._answerer = threading.Thread(target=self._answer_loop, name="explainer-answers", daemon=True)
+            self._answerer.start()
 
     def deactivate(self) -> None:
-        """Stop the scan thread (a planner call in flight ends with its own timeout)."""
+        """Stop the scan and answer threads (a planner call in flight ends with its own timeout)."""
         self._stop.set()
         self._wake.set()
-        if self._scanner is not None:
-            self._scanner.join(timeout=5.0)
+        try:
+            self._asked.put_nowait(None)
+        except queue.Full:
+            pass  # the thread sees the stop flag after the question it is on
+        for thread in (self._scanner, self._answerer):
+            if thread is not None:
+                thread.join(timeout=5.0)
+        self._answerer = None
 
     def close(self) -> None:
         if hasattr(self, "session"):
@@ -141,9 +159,36 @@ class Explainer(JsonNode):
             self._publish(clearance)
 
     def _question(self, payload: dict[str, Any]) -> None:
-        """Answer "Why?" on /explanation (kind answer): from the schedule as it stands, no planner call."""
-        self.pub_explanation(answers.answer(self.session, payload["plan_id"], payload["step"]).payload())
+        """Answer on /explanation (kind answer); a why-not with a foil goes to the answer thread."""
+        q = answers.Question.from_payload(payload)
+        if not q.needs_planner:
+            self.pub_explanation(answers.ask(self.session, q).payload())  # from the schedule, no planner call
+            self.diag.count("answers")
+            return
+        prepared = answers.prepare(self.session, q, self.question_budget)  # MessageError: a bad foil or step
+        try:
+            self._asked.put_nowait(prepared)
+        except queue.Full:
+            raise messages.MessageError(f"{QUEUED_QUESTIONS} why-not questions are waiting already") from None
+
+    def _answer_loop(self) -> None:
+        while not self._stop.is_set():
+            prepared = self._asked.get()
+            if prepared is None:
+                return
+            self.guard("/human/question", self._answer, prepared)
+
+    def _answer(self, prepared: answers.Prepared) -> None:
+        answer = prepared.run()
+        self.pub_explanation(answer.payload())
         self.diag.count("answers")
+        if answer.about == "not_sure":
+            self.diag.count("answers_not_sure")
+        if answers.record(self.session, answer):  # told now: the rest of the plan is rescanned
+            self._wake.set()
+            for clearance in self.session.ready():
+                self._publish(clearance)
+        self._publish_counts()
 
     def _update(self, payload: dict[str, Any]) -> None:
         fresh = self.session.learn(payload["plan_id"], messages.changes_from_json(payload["changes"]))

@@ -110,7 +110,10 @@ class MockHuman(JsonNode):
 
     def _explanation(self, payload: dict[str, Any]) -> None:
         if messages.is_answer(payload):
-            self.say(transcript.answer_line(payload["sentence"]))  # an answer to a "Why?": it teaches nothing new
+            self.say(transcript.answer_line(payload["sentence"]))
+            told = messages.changes_from_json(payload.get("told", ()))  # a why-not may tell differences
+            if told and [c for c in told if c not in self.observer.changes]:
+                self.say(transcript.learned_line(len(self.observer.learn(told))))
             return
         changes = messages.changes_from_json(payload["changes"])
         note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}

@@ -29,6 +29,7 @@ function buildTimeline() {
     const why = el("button", "why", "Why?");
     why.addEventListener("click", () => ask(s.index));
     li.append(el("span", "num", String(s.index)), el("span", "text", stepText(s)), el("span", "marks"), why);
+    if (s.action !== null) li.append(whyNotButton(s.index));
     ol.append(li);
     updateStep(s.index);
   }
@@ -50,13 +51,69 @@ function updateStep(index) {
   if (v === true) marks.append(el("span", "verdict ok", "as expected"));
   if (v === false) marks.append(el("span", "verdict surprise", "surprise"));
   if (st === "EXECUTING") li.scrollIntoView({ block: "nearest" });
+  // "Why not…?" is for steps still to come: hidden once the step has started.
+  const whyNot = li.querySelector("button.why-not");
+  if (whyNot) whyNot.hidden = Boolean(st);
+  if (st) closeMenu(index);
+}
+
+// -- "Why not…?": ask the explainer which foils the person's model allows there, offer them, ask about one.
+const wanted = new Set();  // steps whose menu this page asked for (the options answer goes to every page)
+
+function whyNotButton(index) {
+  const b = el("button", "why-not", "Why not…?");
+  b.addEventListener("click", () => {
+    wanted.add(index);
+    send({ type: "question", kind: "why_not", plan_id: state.planId, step: index });
+  });
+  return b;
+}
+
+function showMenu(ev) {
+  if (ev.plan_id !== state.planId || !wanted.has(ev.index)) return;
+  wanted.delete(ev.index);
+  const li = document.getElementById("step-" + ev.index);
+  if (!li) return;
+  closeMenu(ev.index);
+  const menu = el("div", "foils");
+  menu.id = "foils-" + ev.index;
+  if (!ev.options.length) menu.append(el("span", "none", ev.sentence));
+  for (const f of ev.options) {
+    const b = el("button", "foil", "(" + [f.action].concat(f.args).join(" ") + ")");
+    b.dataset.action = f.action;
+    b.addEventListener("click", () => {
+      closeMenu(ev.index);
+      send({ type: "question", kind: "why_not", plan_id: state.planId, step: ev.index, foil: f });
+    });
+    menu.append(b);
+  }
+  li.after(menu);
+}
+
+function closeMenu(index) {
+  const old = document.getElementById("foils-" + index);
+  if (old) old.remove();
+}
+
+function whatNext() {
+  let next = 0;
+  while (state.status[next] && next < state.steps.length - 1) next++;
+  send({ type: "question", kind: "what_next", plan_id: state.planId, step: next });
+}
+
+function send(question) {
+  window.oegLog.push({ type: "ask", index: question.step, status: question.kind, t: performance.now() });
+  if (socket && socket.readyState === WebSocket.OPEN && state.planId) socket.send(JSON.stringify(question));
 }
 
 function addHistory(ev) {
   const ol = document.getElementById("history");
   let li;
   if (ev.type === "explanation") li = el("li", "explanation-entry", "step " + ev.index + ": " + ev.sentence);
-  else if (ev.type === "answer") li = el("li", "answer-entry", "Why? step " + ev.index + ": " + ev.sentence);
+  else if (ev.type === "answer") {
+    const asked = { why_not: "Why not? ", what_next: "What next? " }[ev.question] || "Why? ";
+    li = el("li", "answer-entry", asked + "step " + ev.index + ": " + ev.sentence);
+  }
   else if (ev.type === "verdict" && ev.explicable === false) li = el("li", "surprise", "step " + ev.index + " surprised the human");
   if (li) ol.prepend(li);
 }
@@ -85,6 +142,7 @@ function handle(ev) {
       addHistory(ev);
       break;
     case "answer": {
+      if (ev.answer === "options") { showMenu(ev); break; }
       const a = document.getElementById("answer");
       a.hidden = false; a.textContent = ev.sentence; a.dataset.index = ev.index;
       addHistory(ev);
@@ -136,4 +194,5 @@ function connect() {
   };
 }
 
+document.getElementById("what-next").addEventListener("click", whatNext);
 connect();
