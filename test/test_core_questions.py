@@ -124,7 +124,7 @@ def test_foil_whose_precondition_fails_is_impossible_and_names_what_the_person_d
     check_against_reference(p, p.plan, 0, foil, got)
     text = why_not(Narrator(p.robot), p.plan, got, unit=True)
     assert text.startswith("Why not unlock k1 and d1? I cannot do that then, because it is not true that")
-    assert "You may think I can, but I can only do this when" in text
+    assert "You may think I can, but I can only unlock with k1 when" in text
 
 
 def test_impossible_foil_the_person_already_knows_is_impossible_needs_no_change(scenario: Any,

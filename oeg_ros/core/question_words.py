@@ -73,7 +73,7 @@ def why_not(narrator: Narrator, plan: Sequence[Step], answer: WhyNot, unit: bool
         because = f", because {_listing(reasons)}" if reasons else ": it can never be done"
         text = f"{lead} I cannot do that then{because}."
         if answer.changes:
-            text += f" You may think I can, but {_said(narrator, answer.changes, answer.foil, plan)}."
+            text += f" You may think I can, but {_said(narrator, answer.changes, plan)}."
     elif verdict is Verdict.COSTLIER:
         mine = _cost(answer.robot_cost, unit)
         if answer.foil_cost is None:
@@ -83,7 +83,7 @@ def why_not(narrator: Narrator, plan: Sequence[Step], answer: WhyNot, unit: bool
             text = (f"{lead} Starting with it, the best I could do takes {_cost(answer.foil_cost, unit)}, "
                     f"{extra} more than my plan from here ({mine}).")
         if answer.changes:
-            text += f" You may not know that {_said(narrator, answer.changes, answer.foil, plan)}."
+            text += f" You may not know that {_said(narrator, answer.changes, plan)}."
         elif answer.status is Status.ANSWERED:
             text += " With what you know, you would find the same."
     elif verdict is Verdict.AS_GOOD:
@@ -99,8 +99,9 @@ def why_not(narrator: Narrator, plan: Sequence[Step], answer: WhyNot, unit: bool
     return text
 
 
-def _said(narrator: Narrator, changes: Sequence[Change], step: Step, plan: Sequence[Step]) -> str:
-    text = tail(narrator.sentence(changes, step, plan))
+def _said(narrator: Narrator, changes: Sequence[Change], plan: Sequence[Step]) -> str:
+    """Say changes as rules about their actions (no step of the plan precedes a why-not answer)."""
+    text = tail(narrator.sentence(changes, None, plan))
     return text[:-1] if text.endswith(".") else text
 
 
@@ -109,10 +110,11 @@ def what_next(narrator: Narrator, plan: Sequence[Step], upcoming: Sequence[tuple
     if not upcoming:
         return "What next? Nothing: I am done."
     said = []
-    for index, explained in upcoming[:SHOWN]:
+    shown = upcoming if len(upcoming) == SHOWN + 1 else upcoming[:SHOWN]  # "1 more step" says less than the step
+    for index, explained in shown:
         phrase = doing(narrator, plan[index] if index < len(plan) else None)
         said.append(phrase + (" (I will explain it first)" if explained else ""))
-    more = len(upcoming) - SHOWN
+    more = len(upcoming) - len(shown)
     if more > 0:
         said.append(f"{more} more step{'s' if more > 1 else ''}")
     text = "What next? I will " + ", then ".join(said)
