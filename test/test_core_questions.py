@@ -328,3 +328,15 @@ def test_oeg_ask_refuses_a_foil_or_step_the_model_does_not_have(scenario: Any,
                                                                        "unknown action 'fly'\n")
     code, err = ask(p, capsys, "--step", "9", "--why")
     assert code == 2 and "--step 9 is outside the plan: 0..4" in err
+
+
+def test_why_report_done_says_the_goals_hold(scenario: Any) -> None:
+    from oeg_ros.core.question_words import purpose
+
+    p = scenario("keys")
+    assert p.plan is not None
+    c = Causality(p.robot, p.plan)
+    assert c.links(len(p.plan)) == () and purpose(Narrator(p.robot), p.plan, (), (), len(p.plan)) == (
+        "Every one of my goals holds now.")
+    assert purpose(Narrator(p.robot), p.plan, c.chain(2), c.links(2), 2) == (
+        "I do it so that charged holds, which I need to enter d1; after that, inside holds, which is one of my goals.")

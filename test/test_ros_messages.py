@@ -41,7 +41,10 @@ def samples() -> dict[str, list[dict]]:
              "surprises": 0, "surprised_at": [], "plans": 1},
         ],
         "human_model_update": [{"plan_id": "a1b2c3d4-1", "changes": [CHANGE], "source": "briefing"}],
-        "human_question": [{"plan_id": "a1b2c3d4-1", "step": 3}],
+        "human_question": [{"plan_id": "a1b2c3d4-1", "step": 3},
+                           {"plan_id": "a1b2c3d4-1", "step": 3, "kind": "why_not",
+                            "foil": {"action": "calibrate", "args": ["rover0", "cam0", "w1"]}},
+                           {"plan_id": "a1b2c3d4-1", "step": 1, "kind": "what_next"}],
     }
 
 

@@ -35,8 +35,10 @@ def _cost(n: int, unit: bool) -> str:
     return (f"{n} step" if n == 1 else f"{n} steps") if unit else f"a cost of {n}"
 
 
-def purpose(narrator: Narrator, plan: Sequence[Step], chain: Sequence[Link], links: Sequence[Link], n: int) -> str:
-    """Say what a step is for, following ``chain`` (from :meth:`Causality.chain`) to a goal."""
+def purpose(narrator: Narrator, plan: Sequence[Step], chain: Sequence[Link], links: Sequence[Link], t: int) -> str:
+    """Say what step ``t`` is for, following ``chain`` (from :meth:`Causality.chain`) to a goal."""
+    if t >= len(plan):
+        return "Every one of my goals holds now."
     if not chain:
         return "Nothing I do later needs what it makes true."
     parts = []

@@ -33,6 +33,7 @@ from oeg_ros.core import questions
 from oeg_ros.core.errors import PlanError
 from oeg_ros.core.features import Change, apply_changes, is_vacuous
 from oeg_ros.core.model import Step, check_steps, forced_states
+from oeg_ros.core.narration import Narrator
 from oeg_ros.protocol.messages import MessageError, changes_json, step_json
 from oeg_ros.protocol.schedule import Schedule
 from oeg_ros.protocol.session import Session
@@ -142,7 +143,7 @@ def _why(state: Session, plan_id: str, index: int) -> Answer:
     offset = len(state.prefix)
     what = words.doing(state.narrator, step)
     reason = questions.why(state.robot, plan, offset + index)
-    purpose = words.purpose(state.narrator, plan, reason.chain, reason.links, len(plan))
+    purpose = words.purpose(state.narrator, plan, reason.chain, reason.links, offset + index)
     said = state.given.get(index)
     changes: tuple[Change, ...] = tuple(said.changes) if said is not None else state.earlier.get(index, ())
 
@@ -223,7 +224,7 @@ class Prepared:
     contrast: questions.Contrast
     told: frozenset[Change]
     offset: int
-    narrator: Any
+    narrator: Narrator
     unit: bool
 
     def run(self) -> Answer:

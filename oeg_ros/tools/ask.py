@@ -78,7 +78,7 @@ def cmd_ask(args: argparse.Namespace) -> int:
     if args.why:
         answer = questions.why(robot, full, k, parts.get(k, ()))
         step = full[k] if k < n else None
-        text = f"Why {say.doing(narrator, step)}? " + say.purpose(narrator, full, answer.chain, answer.links, n)
+        text = f"Why {say.doing(narrator, step)}? " + say.purpose(narrator, full, answer.chain, answer.links, k)
         if answer.changes:
             text += f" Just before it I told you: {say.tail(narrator.sentence(answer.changes, step, full))}"
         out = answer.to_json()
