@@ -127,3 +127,59 @@ def test_planner_timeout_still_clears_each_step_with_a_fallback_flagged_on_diagn
     rec.spin_until(lambda: rec.diag.get("explainer", {}).get("fallbacks") == "1", 30, "the fallback on /diagnostics")
     diag = rec.diag["explainer"]
     assert int(diag["timeouts"]) >= 1 and diag["_level"] == "1" and "fallback" in diag["_message"]
+
+
+def test_a_why_not_answer_that_tells_a_difference_is_learned_and_the_step_it_explains_no_longer_surprises(
+    oracle: Any, tmp_path: Path
+) -> None:
+    """No strategy explains (strategy none), so the person is surprised by calibrating and by step 3, unless they ask.
+
+    Asked during step 0 "why not send the image from w1?", the explainer
+    says it cannot: w1 is not a base, which the person did not know. The
+    answer tells that difference; the mock human learns it, and driving
+    back to the base at step 3 surprises no more.
+    """
+    from rclpy.parameter import Parameter
+
+    from oeg_ros.protocol import messages
+    from oeg_ros.ros.executor import RoverExecutor
+    from oeg_ros.ros.explainer import Explainer
+    from oeg_ros.ros.mock_human import MockHuman
+
+    files = write_tiny(tmp_path)
+    rec = Recorder(domain_id())
+
+    def params(**kw: Any) -> list[Parameter]:
+        return [Parameter(k, value=v) for k, v in kw.items()]
+
+    robot = {k: v for k, v in files.items() if k.startswith("robot_")}
+    nodes = [Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy="none", **files)),
+             MockHuman(oracle, context=rec.ctx, parameter_overrides=params(**files)),
+             RoverExecutor(oracle, context=rec.ctx, parameter_overrides=params(
+                 step_duration_s=3.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S, **robot))]
+    try:
+        for n in nodes:
+            rec.executor.add_node(n)
+        for n in nodes:
+            n.bring_up()
+        rec.spin_until(lambda: bool(rec.of("/plan_step", status="EXECUTING")), RUN_TIMEOUT_S, "step 0 running")
+        plan = rec.of("/plan")[0]
+        assert [s["action"] for s in plan["steps"]][3:] == ["move", "communicate"]
+        question = {"plan_id": plan["plan_id"], "step": 3, "kind": "why_not",
+                    "foil": {"action": "communicate", "args": ["rover0", "w1", "w1"]}}
+        rec.publish("/human/question", messages.encode("human_question", question))
+        rec.spin_until(lambda: bool(rec.of("/explanation", kind="answer")), RUN_TIMEOUT_S, "the answer")
+        (answer,) = rec.of("/explanation", kind="answer")
+        assert answer["answer"] == "impossible" and answer["result"]["unmet"] == ["(base w1)"]
+        assert answer["told"] == [{"kind": "precondition", "action": "communicate", "atom": "(base ?b)",
+                                   "change": "add"}]
+        rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the mock human's summary")
+        surprised = {s["index"] for s in rec.summaries()[-1]["surprised_at"]}
+        calibrate = [s["action"] for s in plan["steps"]].index("calibrate")
+        assert surprised == {calibrate}, "driving back to the base needed only what the answer told"
+        assert rec.invalid == []
+    finally:
+        for n in nodes:
+            n.close()
+            n.destroy_node()
+        rec.close()

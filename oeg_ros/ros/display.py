@@ -68,7 +68,8 @@ class Display(JsonNode):
         with self._lock:
             events = self.state.ingest(topic, payload)
         self.server.push(events)
-        if self.speaker is not None and topic == "/explanation":
+        # A why-not's menu of foils is for the page, not to be read out.
+        if self.speaker is not None and topic == "/explanation" and payload.get("answer") != "options":
             self.speaker.say(payload["sentence"], f"{payload['plan_id']}-{payload['step']['index']}")
 
     def _release(self) -> None:
