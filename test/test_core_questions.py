@@ -191,6 +191,23 @@ def test_foil_at_a_later_step_is_judged_from_the_state_before_that_step(scenario
             check_against_reference(p, p.plan, t, foil, contrast.ask(t, foil, frozenset()))
 
 
+@pytest.mark.parametrize("name", ["tie-ba", "travel", "vacuous", "end-goal", "unsolvable", "detour", "shortcut"])
+def test_every_foil_at_every_step_matches_the_reference_search(scenario: Any, oracle: Oracle, name: str) -> None:
+    p = scenario(name)
+    plan = p.plan or reference_backend(p.robot, p.robot.init).plan
+    assert plan is not None
+    contrast = Contrast(p.robot, p.human, plan, oracle, relevant(p))
+    verdicts = set()
+    tolds = [frozenset()] + [frozenset({c}) for c in relevant(p)]  # what was explained before: each in turn
+    for t in range(len(plan) + 1):
+        for foil in ground_steps(p.robot):
+            for told in tolds:
+                got = contrast.ask(t, foil, told)
+                check_against_reference(p, plan, t, foil, got, told)
+                verdicts.add(got.verdict)
+    assert Verdict.IMPOSSIBLE in verdicts or name == "tie-ba"
+
+
 def test_question_the_planner_cannot_answer_in_time_is_not_sure_never_a_guess(scenario: Any) -> None:
     from test_ros_support import timeout_backend
 
