@@ -33,6 +33,7 @@ explainer:
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any (docs/ros.md)
     timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
+    question_budget_s: 30.0     # planner seconds one why-not answer may take; then "not sure"
     autostart: true
 
 mock_human:

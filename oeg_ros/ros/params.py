@@ -18,6 +18,7 @@ from oeg_ros.core.errors import UsageError
 from oeg_ros.core.explicability import MODES
 from oeg_ros.human.speech import OUTPUTS
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol.answers import QUESTION_BUDGET_S
 from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.qos import ACTION_EXECUTION_INFO, EXECUTING_PLAN
@@ -104,6 +105,8 @@ PARAMS: tuple[ParamSpec, ...] = (
       "adopted; '*': any run, the latest plan takes over", (EXPLAINER, HUMAN)),
     P("timeline_file", "", "append the scan's work intervals as JSON lines (empty: off; oeg demo --timeline "
       "draws them)", (EXPLAINER,)),
+    P("question_budget_s", QUESTION_BUDGET_S, "planner seconds one why-not answer may take; past them the answer "
+      "says it is not sure", (EXPLAINER,)),
     # -- rover_executor -------------------------------------------------------------------------------------
     P("plan_file", "", "IPC plan to run, checked valid and optimal in M^R; empty: an optimal plan of M^R",
       (EXECUTOR,)),
