@@ -10,6 +10,9 @@ event of :class:`oeg_ros.human.display_state.DisplayState`; the page sends
 ``{"type": "question", "plan_id": ..., "step": n}`` when "Why?" is clicked,
 which is checked against ``human_question.json`` and handed to
 ``on_question`` (the node publishes it on ``/human/question``).
+
+Every request passes :class:`oeg_ros.human.guard.Guard` (Host, Origin, a
+token off loopback) and each page's questions a :class:`RateLimiter`.
 """
 
 from __future__ import annotations
@@ -24,11 +27,14 @@ from typing import Any
 from aiohttp import WSMsgType, web
 
 from oeg_ros.core.errors import UsageError
+from oeg_ros.human.guard import Guard, RateLimiter
 from oeg_ros.protocol import messages
 
 ASSETS = Path(__file__).resolve().parent / "display_assets"
 MAX_CLIENTS = 32  # browsers at once: bounds the memory a forgotten tab can hold
 MAX_QUEUED = 1000  # events queued for one browser before it is dropped as too slow
+QUESTIONS_PER_S = 2.0  # "Why?" clicks one page may send per second, after a burst of QUESTION_BURST
+QUESTION_BURST = 5
 
 Snapshot = Callable[[], dict[str, Any]]
 Question = Callable[[dict[str, Any]], None]
@@ -38,8 +44,11 @@ class DisplayServer:
     """Serve the display on ``host:port`` and push events to every connected browser."""
 
     def __init__(self, host: str, port: int, snapshot: Snapshot, on_question: Question,
-                 assets: Path = ASSETS) -> None:
+                 assets: Path = ASSETS, allowed_hosts: str | tuple[str, ...] = (), token: str | None = None,
+                 questions_per_s: float = QUESTIONS_PER_S) -> None:
         self.host, self.port = host, port
+        self.guard = Guard(host, port, allowed_hosts, token)
+        self.limiter = RateLimiter(questions_per_s, QUESTION_BURST)
         self.snapshot, self.on_question = snapshot, on_question
         self.assets = assets
         self.loop = asyncio.new_event_loop()
@@ -51,7 +60,8 @@ class DisplayServer:
 
     @property
     def url(self) -> str:
-        return f"http://{self.host}:{self.port}/"
+        """The page's URL, with its token when one is needed."""
+        return self.guard.url()
 
     def start(self) -> str:
         """Bind and serve; return the page's URL. UsageError when the address cannot be bound."""
@@ -66,7 +76,7 @@ class DisplayServer:
         return self.url
 
     async def _start(self) -> None:
-        app = web.Application()
+        app = web.Application(middlewares=[self.guard.middleware])
         app.router.add_get("/", self._index)
         app.router.add_get("/state", self._state)
         app.router.add_get("/ws", self._ws)
@@ -79,6 +89,7 @@ class DisplayServer:
             server = getattr(site, "_server", None)
             if server is not None and server.sockets:
                 self.port = server.sockets[0].getsockname()[1]
+        self.guard.bind(self.port)
 
     def push(self, events: list[dict[str, Any]]) -> None:
         """Send events to every browser (thread-safe, never blocks)."""
@@ -135,9 +146,10 @@ class DisplayServer:
         try:
             async for msg in ws:
                 if msg.type == WSMsgType.TEXT:
-                    queue.put_nowait(self._question(msg.data))
+                    queue.put_nowait(self._question(msg.data) if self.limiter.allow(id(queue)) else self._flood())
         finally:
             self.clients.discard(queue)
+            self.limiter.forget(id(queue))
             sender.cancel()
         return ws
 
@@ -148,6 +160,10 @@ class DisplayServer:
                 await ws.close()
                 return
             await ws.send_json(ev)
+
+    def _flood(self) -> dict[str, Any]:
+        self.rejected += 1
+        return {"type": "error", "message": f"too many questions: at most {self.limiter.rate:g} per second"}
 
     def _question(self, text: str) -> dict[str, Any]:
         """Check a browser's question and pass it on; return the reply for that browser."""

@@ -20,7 +20,7 @@ from typing import Any
 from oeg_ros.core.errors import UsageError
 from oeg_ros.human.display_state import DisplayState
 from oeg_ros.human.speech import OUTPUTS, Speaker
-from oeg_ros.human.web import DisplayServer
+from oeg_ros.human.web import QUESTIONS_PER_S, DisplayServer
 from oeg_ros.ros.common import JsonNode, main_for
 
 TOPICS = ("/plan", "/plan_step", "/explanation", "/human/feedback")
@@ -33,6 +33,11 @@ class Display(JsonNode):
         super().__init__("display", **kwargs)
         host = self.param("host", "127.0.0.1", "address the web page is served on (127.0.0.1: this machine only)")
         port = self.param("port", 8040, "TCP port of the web page (0: any free port, logged)")
+        allowed = self.param("allowed_hosts", "", "more host names the page may be opened by (comma-separated; "
+                             "the host and localhost names always are)")
+        token = self.param("token", "", "the page's token, at least 16 characters (empty: one is made when the "
+                           "host is not loopback, and logged in the URL)")
+        rate = self.param("questions_per_s", QUESTIONS_PER_S, "questions one page may ask per second")
         hold = self.param("hold_s", 5.0, "longest wait to show a running step whose explanation has not arrived")
         speak = self.param("speak", False, "say each explanation with espeak-ng")
         output = self.param("speech_output", "auto", f"{' or '.join(OUTPUTS)}: auto writes WAV files "
@@ -44,7 +49,8 @@ class Display(JsonNode):
         self._lock = threading.Lock()  # the web thread reads snapshots while ROS callbacks write
         self.speaker = Speaker(folder or Path(tempfile.gettempdir()) / "oeg_ros_speech", output) if speak else None
         self.pub_question = self.json_publisher("/human/question")
-        self.server = DisplayServer(host, port, self._snapshot, self._question)
+        self.server = DisplayServer(host, port, self._snapshot, self._question, allowed_hosts=allowed,
+                                    token=token or None, questions_per_s=rate)
         self.url = self.server.start()
         for topic in TOPICS:
             self.json_subscription(topic, self._handler(topic))
@@ -54,6 +60,7 @@ class Display(JsonNode):
             to = f" to {self.speaker.folder}" if self.speaker.output.value == "wav" else ""
             where = f"; speaking ({self.speaker.output.value}{to})"
         self.get_logger().info(f"display at {self.url}{where}")
+        self.get_logger().info(f"display {self.server.guard.describe()}")
         self.diag.set("url", self.url)
 
     def close(self) -> None:
@@ -77,6 +84,7 @@ class Display(JsonNode):
         self.server.push(events)
         self.diag.set("questions", self.server.questions)
         self.diag.set("rejected_questions", self.server.rejected)
+        self.diag.set("refused_requests", sum(self.server.guard.refused.values()))
         if self.speaker is not None:
             self.diag.set("spoken", self.speaker.count)
 

@@ -198,7 +198,7 @@ class Demo:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and self.procs["display"].poll() is None:
             text = self.logs["display"].read_text(errors="replace") if self.logs["display"].is_file() else ""
-            m = re.search(r"display at (http://\S+/)(.*)", text)
+            m = re.search(r"display at (http://[^\s;]+)(.*)", text)
             if m:
                 print(f"oeg demo: live display at {m.group(1)}{m.group(2)}", flush=True)
                 if self.args.display:
