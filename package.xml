@@ -18,6 +18,7 @@
   <exec_depend>plansys2_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-aiohttp</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <!-- display speak:=true: espeak-ng -->
   <exec_depend>espeak-ng</exec_depend>
   <!-- unified-planning, up-fast-downward, up-symk, mcap, mcap-ros2-support, dask and distributed

@@ -20,10 +20,10 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # The display's page, script and style ship inside the package: nothing is loaded from the internet.
-    package_data={"oeg_ros.human": ["display_assets/*"]},
+    package_data={"oeg_ros.human": ["display_assets/*"], "oeg_ros.human.study": ["assets/*"]},
     install_requires=[
         "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "fastjsonschema", "PyYAML",
-        "aiohttp",
+        "aiohttp", "scipy",
         "mcap", "mcap-ros2-support", "dask", "distributed",
     ],
     extras_require={"report": ["matplotlib"]},

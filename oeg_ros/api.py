@@ -15,7 +15,7 @@ from typing import Any
 from oeg_ros.core.errors import ModelError, PlanError, PlannerError, UsageError
 from oeg_ros.core.explicability import Mode, Quality, check_robot_plan, plan_quality
 from oeg_ros.core.features import check_pair
-from oeg_ros.core.model import Model, Step, check_steps
+from oeg_ros.core.model import Model, State, Step, check_steps
 from oeg_ros.core.narration import Narrator, Phrases
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.core.pool import Pool
@@ -205,6 +205,13 @@ def transcript(data: dict[str, Any]) -> str:
         f"planner calls: {s['planner_calls']}, cache hits: {s['cache_hits']}, wall: {s['wall_s']:.1f} s"
     )
     return "\n".join(lines)
+
+
+def applicable_steps(model: Model, state: State) -> tuple[Step, ...]:
+    """Return the ground actions of ``model`` applicable in ``state``, sorted by name and arguments."""
+    from oeg_ros.planners.sas import applicable
+
+    return applicable(model, state)
 
 
 def load_phrases(path: PathLike | None) -> Phrases:

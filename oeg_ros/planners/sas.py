@@ -252,3 +252,18 @@ def to_pddl(model: Model, state: State) -> tuple[str, str]:
         prob.append("(:metric minimize (total-cost))")
     prob.append(")")
     return "\n".join(dom) + "\n", "\n".join(prob) + "\n"
+
+
+def applicable(model: Model, state: State, limit: int = 200_000) -> tuple[Step, ...]:
+    """Return the ground actions of ``model`` applicable in ``state``, sorted (the study's answer choices)."""
+    objects = _objects_by_type(model)
+    index: dict[str, set[Atom]] = defaultdict(set)
+    for at in state:
+        index[at[0]].add(at)
+    out = set()
+    for schema in model.actions:
+        for binding in _bindings(schema, index, objects, limit):
+            step = Step(schema.name, tuple(binding[p] for p, _ in schema.params))
+            if model.ground(step).applicable(state):
+                out.add(step)
+    return tuple(sorted(out, key=lambda s: (s.action, s.args)))

@@ -1,4 +1,4 @@
-"""The ``oeg`` command: explain, features, plan, bench, report, demo, replay."""
+"""The ``oeg`` command: explain, features, plan, bench, report, demo, replay, soak, study."""
 
 from __future__ import annotations
 
@@ -135,9 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_args(pl)
     pl.set_defaults(func=cmd_plan)
 
-    from oeg_ros.tools import bench, demo, replay, report, soak
+    from oeg_ros.tools import bench, demo, replay, report, soak, study
 
-    for tool in (bench, report, demo, replay, soak):
+    for tool in (bench, report, demo, replay, soak, study):
         tool.add_parser(sub)
     return ap
 
