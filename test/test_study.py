@@ -223,3 +223,21 @@ def test_simulated_participants_answer_through_the_api_and_bounded_memory_loses_
     comments = [a.value for a in stored.answers() if a.kind == "comment"]
     stored.close()
     assert comments == ["simulated: bounded memory (last all changes, 1 per message)"] * 4
+
+
+def test_oeg_study_simulate_then_analyze_writes_the_report_and_names_a_missing_database(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from oeg_ros.core.errors import Exit
+    from oeg_ros.tools.cli import main
+
+    study, db, out = write_study(tmp_path), tmp_path / "sim.sqlite", tmp_path / "report"
+    assert main(["study", "simulate", str(study), "--participants", "3", "--db", str(db)]) == Exit.OK
+    assert main(["study", "analyze", str(db), "--out", str(out)]) == Exit.OK
+    text = (out / "report.md").read_text()
+    first = load_study(study).assignment()[2]  # the first block has one of each; the next begins with this one
+    other = "mce" if first == "oeg" else "oeg"
+    assert "3 participants joined" in text and f"| {first} | 2 | 2 |" in text and f"| {other} | 1 | 1 |" in text
+    assert f"- {first}: simulated: mock human (remembers everything) (×2)" in text
+    capsys.readouterr()
+    assert main(["study", "analyze", str(tmp_path / "none.sqlite"), "--out", str(out)]) == Exit.USAGE
+    assert "no study database" in capsys.readouterr().err

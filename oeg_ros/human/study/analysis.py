@@ -216,7 +216,16 @@ def report(data: Data, out: Path, min_steps: int = 4) -> Path:
         lines.append(f"| {a} vs {b} | " + " | ".join(
             "-" if pair[m]["t"] is None else f"t={_f(pair[m]['t'])}, p={_f(pair[m]['p'], 3)}, d={_f(pair[m]['d'])}"
             for m in measures) + " |")
-    lines += ["", "A dash: undefined (fewer than two kept participants on a side, or no variance at all)."]
+    lines += ["", "A dash: undefined (fewer than two kept participants on a side, or no variance at all).", "",
+              "## Comments", ""]
+    conditions = {p.code: p.condition for p in data.participants}
+    said: dict[tuple[str, str], int] = {}
+    for ans in data.answers:
+        if ans.kind == "comment" and str(ans.value).strip():
+            key = (conditions[ans.code], " ".join(str(ans.value).split()))
+            said[key] = said.get(key, 0) + 1
+    lines += [f"- {cond}: {text}" + (f" (×{n})" if n > 1 else "") for (cond, text), n in sorted(said.items())]
+    lines += [] if said else ["(none)"]
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
