@@ -107,7 +107,9 @@ def test_a_participant_goes_through_the_study_and_every_answer_is_stored_when_gi
         while state["phase"] == "task":
             reply = ok(base, "predict", {"code": code, "step": state["step"], "choice": state["options"][0]})
             robot.append(reply["robot"])
-            state = reply["state"]
+            assert [a.kind for a in Store(db).answers(code)][-1] == "predict", "the next step is not shown yet"
+            state = ok(base, "state", {"code": code})  # the page's "Next": the step is shown now
+            assert state == reply["state"]
         assert robot == server.handlers.scenario.plan
         for i, item in enumerate(TLX_ITEMS):
             assert state == {"code": code, "steps": 5, "phase": "tlx", "item": item, "answered": i}

@@ -110,7 +110,8 @@ class Guard:
 
     def url(self, path: str = "/") -> str:
         """The URL to open: with the token when one is needed."""
-        host = "127.0.0.1" if self.host.strip("[]").lower() in WILDCARDS else self.host
+        # Bound to every address: name the machine, which other machines can reach (and which is allowed).
+        host = socket.gethostname().lower() if self.host.strip("[]").lower() in WILDCARDS else self.host
         if ":" in host and not host.startswith("["):
             host = f"[{host}]"
         query = f"?{TOKEN_PARAM}={self.token}" if self.token else ""

@@ -14,7 +14,8 @@ API (JSON; every POST carries ``code`` but ``join``):
 - ``POST /api/intro``: the introduction was read.
 - ``POST /api/predict {"step": k, "choice": "(action args)" | null}``: the
   action expected next (null: "I do not know"); the reply says what the
-  robot did.
+  robot did, and the page asks for the state when it shows the next step
+  (the step's time runs from then).
 - ``POST /api/tlx {"item": name, "value": 0..100}``; ``POST /api/comment {"text": ...}``.
 
 Every request passes :class:`oeg_ros.human.guard.Guard` (the display's
@@ -46,6 +47,11 @@ class OutOfTurn(UsageError):
     """An answer to a question that is not the participant's current one."""
 
 
+def said(explanation: dict[str, Any]) -> dict[str, Any]:
+    """What the page gets of an explanation: not its narration, which names the step's action."""
+    return {k: explanation[k] for k in ("step", "sentence", "features")}
+
+
 def progress(scenario: Scenario, p: Participant, answers: list[Answer]) -> dict[str, Any]:
     """The participant's state, as their answers imply it."""
     intro = any(a.kind == "intro" for a in answers)
@@ -60,7 +66,7 @@ def progress(scenario: Scenario, p: Participant, answers: list[Answer]) -> dict[
     if k < n:
         history = [{"step": i, "robot": scenario.plan[i], "choice": predicted[i]} for i in range(k)]
         return {**state, "phase": "task", "step": k, "options": scenario.options(k), "history": history,
-                "explanations": scenario.explanations(p.condition, k)}
+                "explanations": [said(e) for e in scenario.explanations(p.condition, k)]}
     missing = [item for item in TLX_ITEMS if item not in tlx]
     if missing:
         return {**state, "phase": "tlx", "item": missing[0], "answered": len(tlx)}
@@ -183,9 +189,11 @@ class StudyApp:
             raise UsageError(f"{str(choice)[:100]!r} is not one of the choices of step {k}")
         self.store.answer(p.code, "predict", str(k), choice)
         robot = self.scenario.plan[k]
-        out = {"step": k, "robot": robot, "choice": choice, "state": self._state_of(p)}
+        # The next state is not shown yet (the page shows what the robot did first, then asks for /api/state).
+        out = {"step": k, "robot": robot, "choice": choice,
+               "state": progress(self.scenario, p, self.store.answers(p.code))}
         if k == self.scenario.steps - 1:  # what the robot says before it reports done
-            out["after"] = [e for e in self.scenario.explanations(p.condition, k + 1) if e["step"] == k + 1]
+            out["after"] = [said(e) for e in self.scenario.explanations(p.condition, k + 1) if e["step"] == k + 1]
         return web.json_response(out)
 
     async def _tlx(self, request: web.Request) -> web.Response:

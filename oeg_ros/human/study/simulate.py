@@ -124,7 +124,7 @@ async def take_part(base: str, head: Participant, comment: str = "") -> str:
             reply = await _post(s, f"{root}api/predict", {"code": code, "step": k, "choice": choice})
             head.wrong += int(choice != reply["robot"])
             head.hear(reply.get("after", []))
-            state = reply["state"]
+            state = await _post(s, f"{root}api/state", {"code": code})  # the page's "Next"
         for item, value in head.tlx().items():
             state = await _post(s, f"{root}api/tlx", {"code": code, "item": item, "value": value})
         await _post(s, f"{root}api/comment", {"code": code, "text": comment or f"simulated: {head.mind.label()}"})

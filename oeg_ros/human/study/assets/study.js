@@ -117,7 +117,8 @@ async function start() {
   });
   $("intro-done").addEventListener("click", async () => render(await call("intro", { code: state.code })));
   $("submit").addEventListener("click", submitPrediction);
-  $("next").addEventListener("click", () => { const next = pending.state; pending = null; render(next); });
+  // The next step is shown now: ask for it (the server notes when each step was first shown).
+  $("next").addEventListener("click", async () => { pending = null; render(await call("state", { code: state.code })); });
   $("tlx-slider").addEventListener("input", () => { $("tlx-value").textContent = $("tlx-slider").value; });
   $("tlx-next").addEventListener("click", async () => {
     render(await call("tlx", { code: state.code, item: $("tlx-slider").dataset.item, value: Number($("tlx-slider").value) }));
