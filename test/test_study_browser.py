@@ -133,3 +133,16 @@ def test_participants_in_every_condition_answer_in_the_browser_and_the_database_
         # The robot spoke at its strategy's steps (and never in condition none).
         assert d["said"] == [k for k in explained_at[p.condition] if k < 5], p.condition
     assert len(answers) == 10 * 18
+
+
+def test_with_a_token_the_printed_url_works_in_the_browser_and_the_bare_address_does_not(
+        tmp_path: Path, browser: Any) -> None:
+    from selenium.webdriver.common.by import By
+
+    token = "browser-token-0123456789"
+    with serving(write_study(tmp_path), tmp_path / "db.sqlite", token=token) as server:
+        browser.get(server.url.split("?")[0])
+        assert "needs its token" in browser.find_element(By.TAG_NAME, "body").text
+        done = take_part(browser, server.url, 0)  # the cookie carries the token to the assets and the API
+        codes = [p.code for p in server.handlers.store.participants()]
+    assert codes == [done["code"]]
