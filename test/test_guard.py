@@ -16,7 +16,7 @@ import aiohttp
 import pytest
 
 from oeg_ros.core.errors import UsageError
-from oeg_ros.human.guard import Guard, RateLimiter, is_loopback
+from oeg_ros.human.guard import Guard, RateLimiter, is_loopback, split_hosts
 from oeg_ros.human.web import QUESTION_BURST, DisplayServer
 
 PLAN = {"type": "snapshot", "plan_id": "r-1", "steps": [{"index": 0, "action": "go", "args": ["a", "b"]}]}
@@ -82,6 +82,13 @@ def test_the_page_itself_by_any_loopback_name_is_served_and_may_ask(display: Any
         assert [g["type"] for g in got] == ["snapshot", "asked"] and got[0]["plan_id"] == "r-1"
     assert run(status(server.url))[0] == 200 and len(asked) == 2
 
+    async def headers() -> Any:
+        async with aiohttp.ClientSession() as s, s.get(server.url) as r:
+            return r.headers
+
+    got = run(headers())
+    assert got["X-Frame-Options"] == "DENY" and "frame-ancestors 'none'" in got["Content-Security-Policy"]
+
 
 def test_more_host_names_are_allowed_by_parameter() -> None:
     asked: list[dict[str, Any]] = []
@@ -135,6 +142,8 @@ def test_off_loopback_a_token_is_made_and_printed_in_the_url() -> None:
         assert "token in the URL is required" in g.describe()
     for host in ("127.0.0.1", "127.0.0.2", "localhost", "::1"):
         assert is_loopback(host) and Guard(host, 8040).token == ""
+    assert split_hosts("robot.lab:8040, [fe80::1]:8040, fe80::2, Tablet") == ("robot.lab", "fe80::1", "fe80::2",
+                                                                               "tablet")
     with pytest.raises(UsageError, match="16 characters"):
         Guard("0.0.0.0", 8040, token="short")
 

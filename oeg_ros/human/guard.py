@@ -12,6 +12,8 @@ any handler runs (:meth:`Guard.middleware`):
 - ``Origin``, when the client sends one (browsers always do for a
   WebSocket and for a POST), must be ``http(s)://`` one of those names and
   that port. A page of another site fails this check.
+- No other site may frame a page (``X-Frame-Options``, ``frame-ancestors``):
+  clicks cannot be tricked out of a person through a frame either.
 - Bound to anything but loopback, the server asks for a token: ``?token=``
   in the URL (printed at start), after which a cookie of this port carries
   it (``HttpOnly``, ``SameSite=Strict``) so the page's own assets, API
@@ -62,9 +64,18 @@ def new_token() -> str:
 
 
 def split_hosts(text: str | Iterable[str]) -> tuple[str, ...]:
-    """Return the host names of a comma-separated parameter (or an iterable), lower-case, without brackets."""
+    """Return the host names of a comma-separated parameter (or an iterable), lower-case, without port or brackets."""
     items = text.split(",") if isinstance(text, str) else list(text)
-    return tuple(h.strip().strip("[]").lower() for h in items if h.strip())
+    out = []
+    for h in (i.strip() for i in items if i.strip()):
+        if h.count(":") > 1 and not h.startswith("["):
+            out.append(h.lower())  # a bare IPv6 address
+            continue
+        try:
+            out.append((URL(f"http://{h}").host or h).strip("[]").lower())
+        except ValueError:
+            raise UsageError(f"{h!r} is not a host name") from None
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -161,8 +172,12 @@ class Guard:
             self.refused[refusal.kind] += 1
             raise web.HTTPForbidden(text=f"forbidden: {refusal.message}\n")
         response = await handler(request)
-        if self.token and request.query.get(TOKEN_PARAM) and not response.prepared:
-            response.set_cookie(self.cookie, self.token, httponly=True, samesite="Strict", path="/")
+        if not response.prepared:  # (a WebSocket's handshake is sent by its handler)
+            # No other site may frame the page either: a framed "Why?" or "Submit" could be clicked by trickery.
+            response.headers["X-Frame-Options"] = "DENY"
+            response.headers["Content-Security-Policy"] = "frame-ancestors 'none'"
+            if self.token and request.query.get(TOKEN_PARAM):
+                response.set_cookie(self.cookie, self.token, httponly=True, samesite="Strict", path="/")
         return response
 
 
