@@ -19,6 +19,8 @@ nav:
   - The ROS interface: ros.md
   - Running beside PlanSys2: plansys2.md
   - Semantics: semantics.md
+  - Asking the robot: questions.md
+  - The human study: study.md
   - Benchmarks and the paper: benchmarks.md
   - Security: security.md
   - Development: development.md
@@ -29,6 +31,7 @@ nav:
 not_in_nav: |
   /bench/README.md
   /results/
+  /study-simulated/
 
 validation:
   nav:

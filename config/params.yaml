@@ -85,6 +85,9 @@ display:
   ros__parameters:
     host: 127.0.0.1             # address of the web page (127.0.0.1: this machine only)
     port: 8040                  # http://127.0.0.1:8040/ (0: any free port, logged)
+    allowed_hosts: ""           # more host names the page may be opened by (comma-separated)
+    token: ""                   # the page's token (empty: one is made off loopback, logged in the URL)
+    questions_per_s: 2.0        # questions one page may ask per second (after a small burst)
     hold_s: 5.0                 # longest wait to show a running step before its explanation arrived
     speak: false                # say each explanation (and answer) with espeak-ng
     speech_output: auto         # auto, audio or wav (auto: WAV files when there is no audio device)

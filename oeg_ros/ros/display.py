@@ -34,13 +34,15 @@ class Display(JsonNode):
         par = self.params()
         host, port, hold, speak, output, folder = (par[n] for n in ("host", "port", "hold_s", "speak", "speech_output",
                                                                   "speech_dir"))
+        allowed, token, rate = par["allowed_hosts"], par["token"], par["questions_per_s"]
         if not 0 <= port <= 65535:
             raise UsageError(f"port must be within 0..65535, not {port}")
         self.state = DisplayState(hold_s=hold)
         self._lock = threading.Lock()  # the web thread reads snapshots while ROS callbacks write
         self.speaker = Speaker(folder or Path(tempfile.gettempdir()) / "oeg_ros_speech", output) if speak else None
         self.pub_question = self.json_publisher("/human/question")
-        self.server = DisplayServer(host, port, self._snapshot, self._question)
+        self.server = DisplayServer(host, port, self._snapshot, self._question, allowed_hosts=allowed,
+                                    token=token or None, questions_per_s=rate)
         self.url = self.server.start()
         for topic in TOPICS:
             self.json_subscription(topic, self._handler(topic))
@@ -50,6 +52,7 @@ class Display(JsonNode):
             to = f" to {self.speaker.folder}" if self.speaker.output.value == "wav" else ""
             where = f"; speaking ({self.speaker.output.value}{to})"
         self.get_logger().info(f"display at {self.url}{where}")
+        self.get_logger().info(f"display {self.server.guard.describe()}")
         self.diag.set("url", self.url)
 
     def close(self) -> None:
@@ -74,6 +77,7 @@ class Display(JsonNode):
         self.server.push(events)
         self.diag.set("questions", self.server.questions)
         self.diag.set("rejected_questions", self.server.rejected)
+        self.diag.set("refused_requests", sum(self.server.guard.refused.values()))
         if self.speaker is not None:
             self.diag.set("spoken", self.speaker.count)
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from oeg_ros.core.errors import UsageError
 from oeg_ros.core.explicability import MODES
 from oeg_ros.human.speech import OUTPUTS
+from oeg_ros.human.web import QUESTIONS_PER_S
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.answers import QUESTION_BUDGET_S
 from oeg_ros.protocol.session import NODE_STRATEGIES
@@ -152,6 +153,11 @@ PARAMS: tuple[ParamSpec, ...] = (
     # -- display --------------------------------------------------------------------------------------------
     P("host", "127.0.0.1", "address the web page is served on (127.0.0.1: this machine only)", (DISPLAY,)),
     P("port", 8040, "TCP port of the web page (0: any free port, logged)", (DISPLAY,)),
+    P("allowed_hosts", "", "more host names the page may be opened by (comma-separated; the host and localhost "
+      "names always are)", (DISPLAY,)),
+    P("token", "", "the page's token, at least 16 characters (empty: one is made when the host is not loopback, "
+      "and logged in the URL)", (DISPLAY,)),
+    P("questions_per_s", QUESTIONS_PER_S, "questions one page may ask per second", (DISPLAY,)),
     P("hold_s", 5.0, "longest wait to show a running step whose explanation has not arrived", (DISPLAY,)),
     P("speak", False, "say each explanation (and answer) with espeak-ng", (DISPLAY,)),
     P("speech_output", "auto", "auto writes WAV files when there is no audio device", (DISPLAY,),
