@@ -10,6 +10,7 @@ from test_ros_session import BASE, PLAN, pair, session  # noqa: F401 - pair is a
 from oeg_ros.core.model import Step
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.answers import About, Kind, Question, answer, ask, prepare, record
+from oeg_ros.protocol.receipts import Receipts
 from oeg_ros.protocol.session import Session
 
 
@@ -128,6 +129,25 @@ def test_why_not_tells_the_difference_that_makes_the_foil_impossible_and_records
     while s.has_work():
         s.work()
     assert [s.clear("run-1", k).explanation for k in (1, 2, 3)] == [None, None, None], "told once, not again"
+
+
+def test_explainer_restarted_after_a_why_not_keeps_what_it_told_from_the_executor_record(
+        pair: tuple[Any, Any]) -> None:  # noqa: F811
+    s = cleared(pair, 1)
+    a = prepare(s, Question("run-1", 3, Kind.WHY_NOT, Step("communicate", ("rover0", "w1", "w1")))).run()
+    assert record(s, a) == [BASE]
+    receipts = Receipts()  # what the executor keeps: step 0's explanation, and the answer's told
+    receipts.new_plan("run-1", len(PLAN))
+    receipts.reach(1)
+    receipts.add("run-1", 0, messages.changes_json(s.given[0].changes))
+    receipts.tell("run-1", 3, a.payload()["told"])
+    again = session(pair)  # the restarted explainer, from the next PENDING's record
+    again.start_plan("run-1", (), PLAN)
+    again.sync("run-1", 1, receipts.record())
+    assert BASE in again.known and again.remaining() == []
+    said = {k: again.clear("run-1", k) for k in range(1, len(PLAN) + 1)}
+    assert [c.explanation for c in said.values()] == [None] * len(PLAN), "told by the answer: not again"
+    assert said[3].status_payload()["changes"] == [], "an answer is no explanation of the step it was about"
 
 
 def test_why_not_past_its_budget_is_not_sure(pair: tuple[Any, Any]) -> None:  # noqa: F811

@@ -183,3 +183,76 @@ def test_a_why_not_answer_that_tells_a_difference_is_learned_and_the_step_it_exp
             n.close()
             n.destroy_node()
         rec.close()
+
+
+def test_an_explainer_restarted_after_a_why_not_does_not_tell_its_difference_again(
+    oracle: Any, tmp_path: Path
+) -> None:
+    """What a why-not told survives the explainer: the executor's record carries it to the restarted one.
+
+    With oeg the difference "sending needs a base" is explained just before
+    driving back at step 3. Asked during step 0 "why not send the image from
+    w1?", the explainer tells it in its answer instead. The explainer is then
+    killed and restarted: it must learn from the executor's record that the
+    person was told, so step 3 comes with no explanation, and the mock human
+    (who learned it from the answer) is still never surprised.
+    """
+    from rclpy.parameter import Parameter
+
+    from oeg_ros.protocol import messages
+    from oeg_ros.ros.executor import RoverExecutor
+    from oeg_ros.ros.explainer import Explainer
+    from oeg_ros.ros.mock_human import MockHuman
+
+    files = write_tiny(tmp_path)
+    rec = Recorder(domain_id())
+
+    def params(**kw: Any) -> list[Parameter]:
+        return [Parameter(k, value=v) for k, v in kw.items()]
+
+    base = {"kind": "precondition", "action": "communicate", "atom": "(base ?b)", "change": "add"}
+    robot = {k: v for k, v in files.items() if k.startswith("robot_")}
+    first = Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy="oeg", **files))
+    nodes = [first, MockHuman(oracle, context=rec.ctx, parameter_overrides=params(**files)),
+             RoverExecutor(oracle, context=rec.ctx, parameter_overrides=params(
+                 step_duration_s=3.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S, **robot))]
+    try:
+        for n in nodes:
+            rec.executor.add_node(n)
+        for n in nodes:
+            n.bring_up()
+        rec.spin_until(lambda: bool(rec.of("/plan_step", status="EXECUTING")), RUN_TIMEOUT_S, "step 0 running")
+        plan = rec.of("/plan")[0]
+        question = {"plan_id": plan["plan_id"], "step": 3, "kind": "why_not",
+                    "foil": {"action": "communicate", "args": ["rover0", "w1", "w1"]}}
+        rec.publish("/human/question", messages.encode("human_question", question))
+        rec.spin_until(lambda: bool(rec.of("/explanation", kind="answer")), RUN_TIMEOUT_S, "the answer")
+        (answer,) = rec.of("/explanation", kind="answer")
+        assert answer["told"] == [base]
+        asked = len(rec.events)
+        # The next announcement comes a step later: by then the executor has long taken the answer in.
+        rec.spin_until(lambda: any(t == "/plan_step" and p["status"] == "PENDING" for t, p in rec.events[asked:]),
+                       RUN_TIMEOUT_S, "the next PENDING")
+        rec.executor.remove_node(first)
+        first.close()
+        first.destroy_node()
+        nodes.remove(first)
+        restarted_at = len(rec.events)
+        started = {p["step"]["index"] for p in rec.of("/plan_step", status="EXECUTING")}
+        assert 3 not in started, "the restart must come before the step the answer explained"
+        again = Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy="oeg", **files))
+        nodes.append(again)
+        rec.executor.add_node(again)
+        again.bring_up()
+        rec.spin_until(lambda: bool(rec.summaries()), RUN_TIMEOUT_S, "the mock human's summary")
+        later = [p for t, p in rec.events[restarted_at:] if t == "/explanation" and not messages.is_answer(p)]
+        assert [p for p in later if base in p["changes"]] == [], "the restarted explainer said it again"
+        assert messages.changes_from_json([base])[0] in again.session.known
+        summary = rec.summaries()[-1]
+        assert summary["surprises"] == 0
+        assert rec.invalid == []
+    finally:
+        for n in nodes:
+            n.close()
+            n.destroy_node()
+        rec.close()

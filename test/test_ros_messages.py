@@ -28,7 +28,8 @@ def samples() -> dict[str, list[dict]]:
                  messages.plan_payload("a1b2c3d4-2", [STEP], 1, [STEP], "a1b2c3d4-1", "step 1 failed")],
         "plan_step": [
             {"plan_id": "a1b2c3d4-1", "step": messages.step_json(0, STEP), "status": "PENDING", "attempt": 0,
-             "record": [{"plan_id": "a1b2c3d4-1", "index": 0, "changes": [CHANGE]}]},
+             "record": [{"plan_id": "a1b2c3d4-1", "index": 0, "changes": [CHANGE]},
+                        {"kind": "answer", "plan_id": "a1b2c3d4-1", "index": 3, "changes": [CHANGE]}]},
             {"plan_id": "a1b2c3d4-1", "step": messages.step_json(1, None), "status": "EXECUTING",
              "cleared": True, "explained": False},
         ],

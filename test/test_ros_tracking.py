@@ -17,6 +17,7 @@ from oeg_ros import api
 from oeg_ros.core.features import Change
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.human.observer import HELD_LIMIT, OFFER_LIMIT, OFFER_STEPS, Observer
+from oeg_ros.protocol import messages
 from oeg_ros.protocol.messages import (
     MAX_BYTES,
     DuplicateMessage,
@@ -221,6 +222,43 @@ def test_forged_explanations_cannot_grow_the_pending_record_past_its_budget() ->
     size = len(encode("plan_step", pending).encode("utf-8"))
     assert size <= RECORD_BYTES + 200 < MAX_BYTES
     assert r.evicted > 0 and len(r.record()) + r.evicted == 3000
+
+
+def test_receipts_keep_what_an_answer_told_once_for_any_step_of_the_current_plan() -> None:
+    r = Receipts()
+    r.new_plan("run-1", 5)
+    r.reach(0)
+    assert r.add("run-1", 0, BIG[:1])
+    told = changes_json([BASE])
+    assert r.tell("run-1", 3, told)  # a why-not about a step ahead: questions may look ahead
+    assert not r.tell("run-1", 1, told)  # told already, by an earlier answer: kept once, no error
+    assert not r.tell("run-1", 2, [])
+    with pytest.raises(StaleMessage):
+        r.tell("run-0", 0, BIG[1:2])
+    with pytest.raises(MessageError, match="beyond the end"):
+        r.tell("run-1", 6, BIG[1:2])
+    assert r.record() == [{"plan_id": "run-1", "index": 0, "changes": BIG[:1]},
+                          {"kind": "answer", "plan_id": "run-1", "index": 3, "changes": told}]
+    messages.validate("plan_step", {"plan_id": "run-1", "step": STEP0, "status": "PENDING", "record": r.record()})
+    r.new_plan("run-2", 5)  # a replan: what the answer told joins what earlier plans told
+    assert r.record() == [{"plan_id": "run-1", "index": 0, "changes": BIG[:1] + told}]
+
+
+def test_forged_answers_cannot_grow_the_pending_record_past_its_budget_nor_evict_this_plans_explanations(
+) -> None:
+    r = Receipts()
+    r.new_plan("run-1", 10)
+    r.reach(0)
+    r.add("run-1", 0, BIG[:1])
+    for k in range(3000):
+        r.tell("run-1", k % 11, [{"kind": "init", "action": None, "atom": f"(at rover{k} w{k})", "change": "add"}])
+    pending = {"plan_id": "run-1", "step": STEP0, "status": "PENDING", "attempt": 0, "record": r.record()}
+    size = len(encode("plan_step", pending).encode("utf-8"))
+    assert size <= RECORD_BYTES + 200 < MAX_BYTES
+    rec = r.record()
+    assert rec[0] == {"plan_id": "run-1", "index": 0, "changes": BIG[:1]}, "the oldest answers go first"
+    told = sum(len(e["changes"]) for e in rec if e.get("kind") == "answer")
+    assert r.evicted > 0 and told + r.evicted == 3000
 
 
 def test_observer_lagging_behind_keeps_the_next_plan_and_its_explanation_for_later(pair: Any) -> None:

@@ -287,10 +287,11 @@ class Session:
         """Adopt what the executor says was explained before step ``index``; rescan if that is news.
 
         The executor keeps a receipt of every explanation it heard or was
-        cleared with, so an explainer restarted mid-plan learns E_{k-1} and
-        the steps already cleared from the next announcement, and neither
-        repeats nor skips one (even if it died between explaining a step and
-        clearing it). Steps cleared without this session are never scanned.
+        cleared with, and of what answers told, so an explainer restarted
+        mid-plan learns E_{k-1} and the steps already cleared from the next
+        announcement, and neither repeats nor skips one (even if it died
+        between explaining a step and clearing it). Steps cleared without
+        this session are never scanned.
         """
         with self._lock:
             self.check_plan(plan_id)
@@ -302,7 +303,9 @@ class Session:
             news = False
             for rec in record:
                 changes = self._in_delta(changes_from_json(rec["changes"]), "executor record")
-                mine = rec["plan_id"] == plan_id and rec["index"] <= self.n
+                # What an answer told is known from then on, but explained no step (as after tell()).
+                answered = rec.get("kind") == "answer"
+                mine = not answered and rec["plan_id"] == plan_id and rec["index"] <= self.n
                 if mine and rec["index"] not in self.given and changes:
                     self.earlier.setdefault(rec["index"], tuple(changes))
                 for c in changes:

@@ -129,17 +129,21 @@ class RoverExecutor(JsonNode):
         raise messages.StaleMessage(f"clearance for step {key[1]}, which is not the step waiting")
 
     def on_explanation(self, payload: dict[str, Any]) -> None:
-        if messages.is_answer(payload):
-            return  # an answer to a "Why?" question: nothing was explained to run a step
         # Explanations of other runs (e.g. the latched log of an earlier executor) are not ours to record.
-        if payload["plan_id"].startswith(self.run_id + "-"):
-            self._receipt(payload["plan_id"], payload["step"]["index"], payload["changes"])
+        if not payload["plan_id"].startswith(self.run_id + "-"):
+            return
+        if messages.is_answer(payload):
+            # An answer runs no step, but what a why-not told the person must outlive the explainer too.
+            if payload.get("told"):
+                self._receipt(payload["plan_id"], payload["step"]["index"], payload["told"], answer=True)
+            return
+        self._receipt(payload["plan_id"], payload["step"]["index"], payload["changes"])
 
-    def _receipt(self, plan_id: str, index: int, changes: list[dict[str, Any]]) -> None:
+    def _receipt(self, plan_id: str, index: int, changes: list[dict[str, Any]], answer: bool = False) -> None:
         with self._cond:
             before = self.receipts.evicted
             try:
-                self.receipts.add(plan_id, index, changes)
+                (self.receipts.tell if answer else self.receipts.add)(plan_id, index, changes)
             finally:
                 evicted = self.receipts.evicted - before
         if evicted:
