@@ -234,7 +234,7 @@ def test_receipts_keep_what_an_answer_told_once_for_any_step_of_the_current_plan
     assert not r.tell("run-1", 1, told)  # told already, by an earlier answer: kept once, no error
     assert not r.tell("run-1", 2, [])
     with pytest.raises(StaleMessage):
-        r.tell("run-0", 0, BIG[1:2])
+        r.tell("other-1", 0, BIG[1:2])  # another run's plan
     with pytest.raises(MessageError, match="beyond the end"):
         r.tell("run-1", 6, BIG[1:2])
     assert r.record() == [{"plan_id": "run-1", "index": 0, "changes": BIG[:1]},
@@ -242,6 +242,19 @@ def test_receipts_keep_what_an_answer_told_once_for_any_step_of_the_current_plan
     messages.validate("plan_step", {"plan_id": "run-1", "step": STEP0, "status": "PENDING", "record": r.record()})
     r.new_plan("run-2", 5)  # a replan: what the answer told joins what earlier plans told
     assert r.record() == [{"plan_id": "run-1", "index": 0, "changes": BIG[:1] + told}]
+
+
+def test_an_answer_about_the_plan_before_a_replan_joins_what_earlier_plans_told() -> None:
+    # A why-not takes its time on its own thread; the executor may replan before the answer comes.
+    r = Receipts()
+    r.new_plan("run-1", 5)
+    r.reach(0)
+    r.new_plan("run-2", 5)
+    told = changes_json([BASE])
+    assert r.tell("run-1", 3, told)
+    assert not r.tell("run-1", 2, told)  # kept once
+    assert r.record() == [{"plan_id": "run-1", "index": 0, "changes": told}]
+    messages.validate("plan_step", {"plan_id": "run-2", "step": STEP0, "status": "PENDING", "record": r.record()})
 
 
 def test_forged_answers_cannot_grow_the_pending_record_past_its_budget_nor_evict_this_plans_explanations(

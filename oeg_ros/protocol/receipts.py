@@ -26,6 +26,7 @@ from collections import Counter, OrderedDict
 from typing import Any
 
 from oeg_ros.protocol.messages import MAX_BYTES, DuplicateMessage, MessageError, OutOfTurnMessage, StaleMessage
+from oeg_ros.protocol.tracking import is_older
 
 RECORD_BYTES = MAX_BYTES // 2
 """Largest record sent (JSON bytes): a PENDING with it stays well under :data:`MAX_BYTES`."""
@@ -64,15 +65,7 @@ class Receipts:
         if self.plan_id is not None:
             told = [c for changes in self.current.values() for c in changes]
             told += [c for _, c in self.answered.values()]
-            for c in told:
-                key = _key(c)
-                if key in self.history:
-                    del self.history[key]
-                else:
-                    self._history_bytes += _size(c) + 1
-                self.history[key] = c  # the newest last: evictions take the oldest knowledge
-            if told:
-                self.history_plan = self.plan_id
+            self._remember(self.plan_id, told)
         self.plan_id, self.steps, self.reached = plan_id, steps, -1
         self.current, self._current_bytes = OrderedDict(), {}
         self.answered, self._answered_bytes, self._answered_at, self._answer_entries = OrderedDict(), 0, Counter(), 0
@@ -107,16 +100,36 @@ class Receipts:
         self._trim()
         return True
 
+    def _remember(self, plan_id: str, told: list[dict[str, Any]]) -> None:
+        """Merge ``told`` (of the earlier plan ``plan_id``) into the history, the newest last."""
+        for c in told:
+            key = _key(c)
+            if key in self.history:
+                del self.history[key]
+            else:
+                self._history_bytes += _size(c) + 1
+            self.history[key] = c  # the newest last: evictions take the oldest knowledge
+        if told and (not self.history_plan or is_older(self.history_plan, plan_id)):
+            self.history_plan = plan_id  # entries are filed under the newest earlier plan
+
     def tell(self, plan_id: str, index: int, changes: list[dict[str, Any]]) -> bool:
         """Record that an answer about step ``index`` told ``changes``; return False if none is new.
 
-        Raise for a plan that is not current or a step beyond its end. Any
+        An answer about an earlier plan of the run (asked before a replan,
+        answered after it) joins the earlier plans' changes. Raise for any
+        other plan that is not current, or a step beyond its end. Any
         step of the plan will do (a question may look ahead), and a change an
         earlier answer told is kept once: two answers may well tell the
         same difference, as the explainer's :meth:`Session.tell` allows.
         """
         if not changes:
             return False
+        if is_older(plan_id, self.plan_id):
+            # A why-not answered while the executor replanned: what it told is still known to the person.
+            fresh_old = [c for c in changes if _key(c) not in self.history]
+            self._remember(plan_id, fresh_old)
+            self._trim()
+            return bool(fresh_old)
         if plan_id != self.plan_id:
             raise StaleMessage(f"answer for plan {plan_id}, not the current plan {self.plan_id}")
         if index > self.steps:
