@@ -22,6 +22,28 @@ PLANSYS2_HASHES = {
     "ActionExecutionInfo": "RIHS01_89775bdc2fb184fca13bf62a4c4749fa8f2eadd46cef7b9b3f861f48065feedb",
 }
 
+UPSTREAM_MSG = ROOT / "test" / "data" / "plansys2" / "upstream_msg"  # PlanSys2's own files (SOURCE.md)
+
+
+def rihs01_of_upstream(name: str, tmp: Path) -> str:
+    """The RIHS01 hash rosidl computes for PlanSys2's own ``<name>.msg`` (rosidl_adapter, then the type hash)."""
+    from rosidl_adapter.msg import convert_msg_to_idl
+    from rosidl_generator_type_description import generate_type_hash
+
+    pkg = tmp / "plansys2_msgs"
+    (pkg / "msg").mkdir(parents=True)
+    (pkg / "msg" / f"{name}.msg").write_text((UPSTREAM_MSG / f"{name}.msg").read_text())
+    out = tmp / "out"
+    convert_msg_to_idl(pkg, "plansys2_msgs", Path("msg") / f"{name}.msg", out / "msg")
+    args = tmp / "args.json"
+    share = Path(sys.prefix) / "share"
+    args.write_text(json.dumps({"package_name": "plansys2_msgs", "output_dir": str(tmp / "hash"),
+                                "idl_tuples": [f"{out}:msg/{name}.idl"],
+                                "include_paths": [f"builtin_interfaces:{share / 'builtin_interfaces'}"]}))
+    (written,) = generate_type_hash(str(args))
+    return str(json.loads(Path(written).read_text())["type_hashes"][0]["hash_string"])
+
+
 MOVE = Item(0.0, "(move r2d2 kitchen bedroom)", 5.0)
 PATROL = Item(5.001, "(patrol r2d2 bedroom)", 5.0)
 
@@ -119,6 +141,21 @@ def test_the_built_plansys2_msgs_have_plansys2_s_own_type_hashes() -> None:
     assert Plan(items=[PlanItem(time=0.0, action="(a)", duration=1.0)]).items[0].action == "(a)"
     # The interface package stays out of a colcon build of the repository.
     assert (ROOT / "interfaces" / "plansys2_msgs" / "COLCON_IGNORE").is_file()
+
+
+def test_the_built_execution_event_has_the_type_hash_of_plansys2_s_own_file(tmp_path: Path) -> None:
+    share = Path(sys.prefix) / "share" / "plansys2_msgs" / "msg"
+    if not (share / "ExecutionEvent.json").is_file():
+        pytest.fail(f"plansys2_msgs is not built into {sys.prefix} with ExecutionEvent: run ./dev")
+    built = json.loads((share / "ExecutionEvent.json").read_text())["type_hashes"][0]
+    want = rihs01_of_upstream("ExecutionEvent", tmp_path)
+    assert built == {"type_name": "plansys2_msgs/msg/ExecutionEvent", "hash_string": want}
+    assert want.startswith("RIHS01_") and len(want) == 7 + 64
+    from plansys2_msgs.msg import ExecutionEvent
+
+    from oeg_ros.protocol.events import EventType
+
+    assert [(t.name, int(t)) for t in EventType] == [(t.name, getattr(ExecutionEvent, t.name)) for t in EventType]
 
 
 def test_the_end_of_a_plan_stays_due_when_the_next_plan_starts_before_it_is_dealt_with() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -34,12 +35,25 @@ class Plansys2Hand:
             ACTION_EXECUTION_INFO_QOS,
             EXECUTING_PLAN,
             EXECUTING_PLAN_QOS,
+            EXECUTION_TRACE,
+            EXECUTION_TRACE_QOS,
             msg_types,
+            trace_type,
         )
 
         self.Plan, self.PlanItem, self.Info = msg_types()
+        self.Event = trace_type()
+        self.rec = rec
         self.plan_pub = rec.node.create_publisher(self.Plan, EXECUTING_PLAN, EXECUTING_PLAN_QOS)
         self.info_pub = rec.node.create_publisher(self.Info, ACTION_EXECUTION_INFO, ACTION_EXECUTION_INFO_QOS)
+        self.trace_pub = rec.node.create_publisher(self.Event, EXECUTION_TRACE, EXECUTION_TRACE_QOS)
+        self.seq = 0
+
+    def trace(self, kind: int, index: int | None = None, detail: str = "") -> None:
+        self.seq += 1
+        action = "" if index is None else Item(float(index), STEPS[index], 1.0).full_name
+        self.trace_pub.publish(self.Event(type=kind, sequence=self.seq, stamp=self.rec.node.get_clock().now().to_msg(),
+                                          action=action, detail=detail))
 
     def plan(self, actions: list[str]) -> None:
         self.plan_pub.publish(self.Plan(items=[self.PlanItem(time=float(i), action=a, duration=1.0)
@@ -117,3 +131,46 @@ def test_bad_plansys2_messages_are_counted_and_the_bridge_keeps_serving(bridge: 
     hand.plan(STEPS)
     rec.spin_until(lambda: bool(rec.of("/explanation")), WAIT_S, "the next good plan explained")
     assert rec.of("/explanation")[0]["plan_id"] == "plansys2-2"  # the unparsable plan was never adopted
+
+
+def events(rec: Recorder) -> list[dict[str, Any]]:
+    return [e for e in rec.of("/explanation") if e.get("kind") == "event"]
+
+
+def test_bridge_tells_a_failure_once_from_the_trace_and_the_replan_that_follows(bridge: Any) -> None:
+    from oeg_ros.protocol.events import EventType
+
+    rec, hand = bridge
+    rec.spin_until(lambda: hand.trace_pub.get_subscription_count() >= 1, WAIT_S, "the bridge to follow the trace")
+    hand.plan(STEPS)
+    hand.trace(EventType.PLAN_START, detail="each action as soon as it can")
+    hand.info(0, Status.SUCCEEDED)
+    hand.info(1, Status.SUCCEEDED)
+    # action_execution_info says FAILED before the trace says why: one event, with the trace's reason.
+    hand.info(2, Status.FAILED)
+    hand.trace(EventType.FAILURE, 2, "(calibrated cam0)")
+    hand.trace(EventType.PLAN_END, detail="failed")
+    rec.spin_until(lambda: len(events(rec)) == 1, WAIT_S, "the failure told")
+    (failure,) = events(rec)
+    assert failure["event"] == "failure" and failure["step"]["index"] == 2 and failure["sequence"] == 2
+    assert failure["sentence"] == "I could not take image rover0, cam0 and w1: cam0 is not calibrated."
+    hand.trace(EventType.PLAN_START, detail="each action as soon as it can")
+    hand.plan(STEPS[2:])
+    rec.spin_until(lambda: len(events(rec)) == 2, WAIT_S, "the replan told")
+    replan = events(rec)[1]
+    assert replan["event"] == "replan" and replan["plan_id"] == "plansys2-2"
+    assert replan.get("sequence") in (None, 4)  # PLAN_START's, if it came before the plan (two topics, no order)
+    assert replan["sentence"].startswith("I have a new plan because I could not take image rover0, cam0 and w1")
+    quiet_until = time.monotonic() + 3.0  # the report's trace_wait_s passes: still nothing more
+    rec.spin_until(lambda: time.monotonic() > quiet_until, WAIT_S, "a quiet while")
+    assert len(events(rec)) == 2
+    rec.spin_until(lambda: diag(rec).get("events") == "2", WAIT_S, "the events counted")
+
+
+def test_bridge_without_a_trace_tells_the_failure_action_execution_info_reports(bridge: Any) -> None:
+    rec, hand = bridge
+    hand.plan(STEPS)
+    hand.info(0, Status.FAILED)
+    rec.spin_until(lambda: len(events(rec)) == 1, WAIT_S, "the failure told")
+    assert events(rec)[0]["sentence"].startswith("I could not calibrate")
+    assert "sequence" not in events(rec)[0]

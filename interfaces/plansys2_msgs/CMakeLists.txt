@@ -1,4 +1,4 @@
-# The three plansys2_msgs messages that oeg_ros's plansys2_bridge follows, with
+# The plansys2_msgs messages that oeg_ros's plansys2_bridge follows, with
 # PlanSys2's own package and type names and field lists, so that they are the
 # same types on the wire as a real PlanSys2's. ./dev builds this into .venv;
 # COLCON_IGNORE keeps it out of a colcon workspace, where PlanSys2's own
@@ -38,6 +38,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PlanItem.msg"
   "msg/Plan.msg"
   "msg/ActionExecutionInfo.msg"
+  "msg/ExecutionEvent.msg"
   DEPENDENCIES builtin_interfaces
 )
 

@@ -20,12 +20,20 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from oeg_ros.protocol.messages import is_answer
+from oeg_ros.protocol.messages import is_answer, is_event
 
 HISTORY = 500
-"""Explanations, answers and verdicts kept for late-joining browsers."""
+"""Explanations, answers, the executor's events and verdicts kept for late-joining browsers."""
 
 Event = dict[str, Any]
+
+
+def speech_key(payload: dict[str, Any]) -> str:
+    """What a spoken /explanation payload is known by (its WAV file's name): its plan and step, or its event."""
+    if is_event(payload):
+        which = payload.get("sequence", payload["step"]["index"] if "step" in payload else "plan")
+        return f"{payload['plan_id']}-{payload['event']}-{which}"
+    return f"{payload['plan_id']}-{payload['step']['index']}"
 
 
 class DisplayState:
@@ -69,6 +77,11 @@ class DisplayState:
         return self._event("plan", plan_id=self.plan_id, steps=self.steps, reason=p.get("reason", ""))
 
     def _explanation(self, p: dict[str, Any]) -> list[Event]:
+        if is_event(p):  # what the executor did, in words: history only, no step changes
+            ev = self._event("event", plan_id=p["plan_id"], index=p["step"]["index"] if "step" in p else None,
+                             sentence=p["sentence"], event=p["event"])
+            self.history.append(ev)
+            return [ev]
         index = p["step"]["index"]
         if is_answer(p):
             ev = self._event("answer", plan_id=p["plan_id"], index=index, sentence=p["sentence"],

@@ -87,6 +87,11 @@ def is_answer(payload: Mapping[str, Any]) -> bool:
     return payload.get("kind") == "answer"
 
 
+def is_event(payload: Mapping[str, Any]) -> bool:
+    """Tell an executor's event told in words (a failure, a replan...) from a sub-explanation (kind event)."""
+    return payload.get("kind") == "event"
+
+
 def schema_dir() -> Path:
     """Return msg_schemas/: the source tree when editable, else share/oeg_ros/msg_schemas."""
     found = find_share("msg_schemas", "plan.json")

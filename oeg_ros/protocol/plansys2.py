@@ -77,6 +77,8 @@ class NewPlan:
     prefix: tuple[Step, ...]
     steps: tuple[Step, ...]
     items: tuple[Item, ...]
+    # What the plan it replaces had not done (None: no plan before, or it had ended): a replan's change.
+    replaced_left: tuple[Step, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -125,7 +127,10 @@ class Follower:
                 return None
             self._seq += 1
             ordered = tuple(sorted(items, key=lambda it: it.time))
-            new = NewPlan(plan_id_for(RUN, self._seq), tuple(self._executed), steps, ordered)
+            old = self._cur
+            left = None if old is None or old.done else tuple(
+                step for step, status in zip(old.plan.steps, old.status) if status != Status.SUCCEEDED)
+            new = NewPlan(plan_id_for(RUN, self._seq), tuple(self._executed), steps, ordered, left)
             self._cur = _Current(new, {name: i for i, name in enumerate(ids)},
                                  [Status.NOT_EXECUTED] * len(steps))
             return new
@@ -170,6 +175,23 @@ class Follower:
                 events.append(Event("cancelled", pid, index, message))
             due = _frontier(cur)
             return [Event(e.kind, e.plan_id, e.index, e.message, due) for e in events]
+
+    def locate(self, full_name: str) -> tuple[str, int, Step] | None:
+        """Where PlanSys2's action id is in the plan followed now: (plan_id, index, step), or None."""
+        with self._lock:
+            cur = self._cur
+            index = None if cur is None else cur.ids.get(full_name)
+            if cur is None or index is None:
+                return None
+            return cur.plan.plan_id, index, cur.plan.steps[index]
+
+    def step(self, plan_id: str, index: int) -> Step | None:
+        """Step ``index`` of ``plan_id`` if that is the plan followed now (None: the end, or another plan)."""
+        with self._lock:
+            cur = self._cur
+            if cur is None or cur.plan.plan_id != plan_id or not 0 <= index < len(cur.plan.steps):
+                return None
+            return cur.plan.steps[index]
 
     def started(self, plan_id: str, index: int) -> bool:
         """Tell whether step ``index`` of ``plan_id`` has started (``n``: the plan is done); True for old plans."""

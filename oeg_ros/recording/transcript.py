@@ -11,7 +11,7 @@ from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
 from oeg_ros.human.observer import prediction_line, summary_line
-from oeg_ros.protocol.messages import is_answer, step_from_json
+from oeg_ros.protocol.messages import is_answer, is_event, step_from_json
 
 VERDICTS = {True: "as expected", False: "SURPRISE: not what I expected", None: "(could not judge)"}
 
@@ -40,6 +40,11 @@ def answer_line(sentence: str) -> str:
     return f"  ?? {sentence}"
 
 
+def event_line(sentence: str) -> str:
+    """What the executor did (a failure, a replan, a long wait...), said when it is heard."""
+    return f"  !! {sentence}"
+
+
 def learned_line(n: int) -> str:
     return f"  (learned {n} change(s) elsewhere)"
 
@@ -61,7 +66,7 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
     # happened to see it first; a recording is read ahead for the same reason.
     notes: dict[tuple[str, int], Mapping[str, Any]] = {}
     for t, p in items:
-        if t == "/explanation" and not is_answer(p):
+        if t == "/explanation" and not is_answer(p) and not is_event(p):
             notes.setdefault((p["plan_id"], p["step"]["index"]), p)
     plans: dict[str, Mapping[str, Any]] = {}
     arrived: set[tuple[str, int]] = set()
@@ -78,6 +83,8 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
             plans.setdefault(p["plan_id"], p)
         elif topic == "/explanation" and is_answer(p):
             yield answer_line(p["sentence"])
+        elif topic == "/explanation" and is_event(p):
+            yield event_line(p["sentence"])
         elif topic == "/explanation":
             arrived.add((p["plan_id"], p["step"]["index"]))
         elif topic == "/human_model/update":

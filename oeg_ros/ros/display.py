@@ -5,7 +5,8 @@ Thin: callbacks hand each payload to the ROS-free
 to the browsers through :class:`oeg_ros.human.web.DisplayServer`; a
 "Why?" click comes back from the server and is published on
 ``/human/question``. With ``speak:=true`` each explanation (and answer) is
-also said by :class:`oeg_ros.human.speech.Speaker`.
+also said by :class:`oeg_ros.human.speech.Speaker`, and so is each event the
+executor's narration tells (a failure, a replan...).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from oeg_ros.core.errors import UsageError
-from oeg_ros.human.display_state import DisplayState
+from oeg_ros.human.display_state import DisplayState, speech_key
 from oeg_ros.human.speech import OUTPUTS, Speaker
 from oeg_ros.human.web import DisplayServer
 from oeg_ros.ros.common import JsonNode, main_for
@@ -69,7 +70,7 @@ class Display(JsonNode):
             events = self.state.ingest(topic, payload)
         self.server.push(events)
         if self.speaker is not None and topic == "/explanation":
-            self.speaker.say(payload["sentence"], f"{payload['plan_id']}-{payload['step']['index']}")
+            self.speaker.say(payload["sentence"], speech_key(payload))
 
     def _release(self) -> None:
         with self._lock:

@@ -135,8 +135,8 @@ class RoverExecutor(JsonNode):
         raise messages.StaleMessage(f"clearance for step {key[1]}, which is not the step waiting")
 
     def on_explanation(self, payload: dict[str, Any]) -> None:
-        if messages.is_answer(payload):
-            return  # an answer to a "Why?" question: nothing was explained to run a step
+        if messages.is_answer(payload) or messages.is_event(payload):
+            return  # an answer to a "Why?" question, or an event told: nothing was explained to run a step
         # Explanations of other runs (e.g. the latched log of an earlier executor) are not ours to record.
         if payload["plan_id"].startswith(self.run_id + "-"):
             self._receipt(payload["plan_id"], payload["step"]["index"], payload["changes"])

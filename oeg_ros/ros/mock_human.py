@@ -112,6 +112,9 @@ class MockHuman(JsonNode):
         if messages.is_answer(payload):
             self.say(transcript.answer_line(payload["sentence"]))  # an answer to a "Why?": it teaches nothing new
             return
+        if messages.is_event(payload):
+            self.say(transcript.event_line(payload["sentence"]))  # what the robot did: nothing about its model
+            return
         changes = messages.changes_from_json(payload["changes"])
         note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
         try:

@@ -64,6 +64,8 @@ class Monitor:
                 self.executing[(p["plan_id"], p["step"]["index"])] += 1
                 if p["step"]["action"] is None:
                     self.ends.add((p["plan_id"], p["step"]["index"]))
+            elif topic == "/explanation" and p.get("kind") == "event":
+                pass  # what the executor did, in words: no step was explained
             elif topic == "/explanation":
                 self.explained[(p["plan_id"], p["step"]["index"])] += 1
             elif p.get("kind") == "verdict":

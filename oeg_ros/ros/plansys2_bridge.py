@@ -16,6 +16,13 @@ never queued behind more than one step's planner work.
 
 Any plan valid in M^R is explained (PlanSys2's default planner is
 satisficing): /diagnostics says whether it is optimal and its cost gap.
+
+It also follows PlanSys2's execution trace (``executor/execution_trace``,
+when this plansys2_msgs has it) and tells, on /explanation with ``kind:
+event``, a failure and why, a replan and what it changes, a long wait and
+for what, a shift and why (docs/events.md). That happens in the callbacks
+and a timer, never on the worker: telling an event never waits behind a
+scan, so it never delays a clearance.
 Reasoning stays in :class:`oeg_ros.protocol.session.Session` and
 :class:`oeg_ros.protocol.plansys2.Follower`; callbacks only convert messages.
 """
@@ -23,6 +30,7 @@ Reasoning stays in :class:`oeg_ros.protocol.session.Session` and
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -30,6 +38,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from oeg_ros.core.errors import PlanError, PlannerError
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol import messages
+from oeg_ros.protocol.event_words import EventWords
+from oeg_ros.protocol.events import Told, TraceFollower
 from oeg_ros.protocol.plansys2 import Event, Follower, NewPlan, quality_of
 from oeg_ros.ros.common import JsonNode, Worker, main_for
 from oeg_ros.ros.explainer import logger_of, session_from_params
@@ -38,9 +48,13 @@ from oeg_ros.ros.plansys2 import (
     ACTION_EXECUTION_INFO_QOS,
     EXECUTING_PLAN,
     EXECUTING_PLAN_QOS,
+    EXECUTION_TRACE,
+    EXECUTION_TRACE_QOS,
+    event_of,
     items_of,
     msg_types,
     report_of,
+    trace_type,
 )
 
 
@@ -60,10 +74,29 @@ class Plansys2Bridge(JsonNode):
         self.worker = Worker(self, "plansys2-bridge-worker")
         self._next: dict[str, int] = {}  # plan_id -> first step not dealt with yet
         self._last_plan: str | None = None
-        for key in ("late", "failures", "explanations"):
+        for key in ("late", "failures", "explanations", "events"):
             self.diag.set_count(key, 0)
+        trace_topic = self.param("execution_trace_topic", EXECUTION_TRACE, "PlanSys2's execution trace")
+        self.trace = TraceFollower(
+            EventWords(self.session.narrator), self.follower.locate, time.time_ns(),
+            wait_s=self.param("event_wait_s", 2.0, "tell a wait once it is this long"),
+            shift_s=self.param("event_shift_s", 1.0, "tell a shift of the plan of at least this much"),
+            settle_s=self.param("event_settle_s", 2.0, "after a start, wait this long for what /explanation "
+                                "says was told before telling the trace's older events"),
+            trace_wait_s=self.param("event_trace_wait_s", 2.0, "with a trace, wait this long for its word on "
+                                    "a failure that action_execution_info reported"),
+            max_age_s=self.param("event_max_age_s", 60.0, "events older than this are not told"))
+        # What was told before a restart (latched): not told again.
+        self.json_subscription("/explanation", self._heard)
         self.create_subscription(Plan, plan_topic, self.on_plan, EXECUTING_PLAN_QOS)
         self.create_subscription(Info, info_topic, self.on_info, ACTION_EXECUTION_INFO_QOS)
+        Trace = trace_type()
+        if Trace is None:
+            self.get_logger().info("plansys2_msgs has no ExecutionEvent (PlanSys2 before its trace): "
+                                   "failures are told from action_execution_info alone")
+        else:
+            self.create_subscription(Trace, trace_topic, self.on_trace, EXECUTION_TRACE_QOS)
+        self.create_timer(0.25, self._poll_events)
         if self.param("warm_up", True, "solve M^R and M^H from their initial states at start (the first "
                                        "questions of any plan's scan), so the first explanations are not late"):
             self.worker.put("warm-up", self._warm_up)
@@ -82,6 +115,29 @@ class Plansys2Bridge(JsonNode):
             self.get_logger().info("PlanSys2 published an empty plan: the executor stopped or found no plan")
             return
         self.worker.put(EXECUTING_PLAN, self._start, new)
+        self._tell(self.trace.new_plan(new.plan_id, new.replaced_left, new.steps))
+
+    def on_trace(self, msg: Any) -> None:
+        self.guard(EXECUTION_TRACE, self._trace, msg)
+
+    def _trace(self, msg: Any) -> None:
+        self._tell(self.trace.take(event_of(msg), time.time_ns()))
+
+    def _heard(self, payload: dict[str, Any]) -> None:
+        if messages.is_event(payload) and payload.get("source") == "plansys2":
+            self.trace.learn(payload)
+
+    def _poll_events(self) -> None:
+        self._tell(self.trace.poll(time.time_ns()))
+
+    def _tell(self, told: list[Told]) -> None:
+        for t in told:
+            self.pub_explanation(t.payload())
+            self.diag.count("events")
+            self.get_logger().info(f"{t.event}: {t.sentence}")
+        if told:
+            self.diag.set_count("events_stale", self.trace.stale)
+            self.diag.publish()
 
     def on_info(self, msg: Any) -> None:
         # The follower is updated here, at once: lateness is judged by what the executor has reported
@@ -90,6 +146,9 @@ class Plansys2Bridge(JsonNode):
 
     def _report(self, full_name: str, action: str, args: list[str], status: int, message: str) -> None:
         for event in self.follower.report(full_name, action, args, status, message):
+            if event.kind == "failed":
+                step = self.follower.step(event.plan_id, event.index)
+                self._tell(self.trace.report_failed(event.plan_id, event.index, step, event.message, time.time_ns()))
             self.worker.put(ACTION_EXECUTION_INFO, self._event, event)
 
     # -- worker jobs ----------------------------------------------------------------------

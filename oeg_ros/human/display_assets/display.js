@@ -57,6 +57,7 @@ function addHistory(ev) {
   let li;
   if (ev.type === "explanation") li = el("li", "explanation-entry", "step " + ev.index + ": " + ev.sentence);
   else if (ev.type === "answer") li = el("li", "answer-entry", "Why? step " + ev.index + ": " + ev.sentence);
+  else if (ev.type === "event") li = el("li", "event-entry", ev.sentence);
   else if (ev.type === "verdict" && ev.explicable === false) li = el("li", "surprise", "step " + ev.index + " surprised the human");
   if (li) ol.prepend(li);
 }
@@ -97,6 +98,10 @@ function handle(ev) {
       if (ev.plan_id === state.planId) state.verdicts[ev.index] = ev.explicable;
       addHistory(ev);
       break;
+    case "event":
+      document.getElementById("current").textContent = ev.sentence;
+      addHistory(ev);
+      break;
     case "summary":
       showSummary(ev.summary);
       break;
@@ -105,7 +110,7 @@ function handle(ev) {
       break;
   }
   if (ev.type === "snapshot" || ev.type === "plan") buildTimeline();
-  else if (ev.index !== undefined) updateStep(ev.index);
+  else if (ev.index !== undefined && ev.index !== null) updateStep(ev.index);
 }
 
 function showSummary(s) {
