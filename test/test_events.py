@@ -194,3 +194,27 @@ def test_bad_trace_events_are_refused_with_a_reason() -> None:
     with pytest.raises(messages.MessageError, match="type 11"):
         trace_event(11, 1, 0)
     assert step_of(IMAGE) == TAKE and step_of("") is None
+
+
+def test_the_oeg_executor_s_failure_and_replan_are_told_once_and_only_for_a_plan_seen_running(
+        words: EventWords) -> None:
+    from oeg_ros.protocol.events import OegEvents
+
+    oeg = OegEvents(words)
+    assert oeg.plan("run-1", (), (MOVE_STEP, TAKE, BACK), None) == []
+    assert oeg.step("run-1", 0, MOVE_STEP, "SUCCEEDED") == []
+    failed = oeg.step("run-1", 1, TAKE, "FAILED", "injected failure")
+    assert [(t.sentence, t.source) for t in failed] == [("I could not take the image with cam0: injected failure.",
+                                                         "oeg")]
+    told = oeg.plan("run-2", (MOVE_STEP,), (TAKE, BACK), "run-1")
+    assert [t.sentence for t in told] == ["I have a new plan because I could not take the image with cam0: I will "
+                                          "take the image with cam0 and then drive from w1 to w0."]
+    for t in failed + told:
+        messages.validate("explanation", t.payload())
+    # Started again: the latched /plan of run-2 tells nothing (run-1 never ran here), nor what was learned.
+    again = OegEvents(words)
+    for t in failed + told:
+        again.learn(t.payload())
+    assert again.plan("run-1", (), (MOVE_STEP, TAKE, BACK), None) == []
+    assert again.plan("run-2", (MOVE_STEP,), (TAKE, BACK), "run-1") == []
+    assert again.step("run-1", 1, TAKE, "FAILED", "injected failure") == []

@@ -83,7 +83,11 @@ def run(nodes: Nodes, rec: Plansys2Recorder, files: dict[str, str], tmp: Path, p
 
 
 def explanations(rec: Recorder) -> list[dict[str, Any]]:
-    return rec.of("/explanation")
+    return [e for e in rec.of("/explanation") if e.get("kind") != "event"]
+
+
+def told(rec: Recorder) -> list[dict[str, Any]]:
+    return [e for e in rec.of("/explanation") if e.get("kind") == "event"]
 
 
 def test_with_time_before_each_step_every_explanation_is_on_time_and_nothing_surprises(ps2: Any,
@@ -134,10 +138,12 @@ def test_with_steps_that_take_no_time_late_explanations_are_counted_and_none_is_
     assert {e["step"]["index"] for e in said} == {2, 5}
 
 
-def test_a_failed_action_and_the_new_executing_plan_are_followed(ps2: Any, tmp_path: Path) -> None:
+def test_a_failed_action_and_the_new_executing_plan_are_followed_and_told(ps2: Any, tmp_path: Path) -> None:
     nodes, rec, files = ps2
-    # The drive to w1 (step 1) fails; PlanSys2's controller replans from where the rover stands.
-    summary = run(nodes, rec, files, tmp_path, TINY_PLAN, step_duration_s=1.0, start_delay_s=30.0, fail_at_step=1)
+    # Calibrating (step 0) waits 3 s for its requirements, which shifts the plan; the drive to w1 (step 1)
+    # fails; PlanSys2's controller replans from where the rover stands. The trace says all of it.
+    summary = run(nodes, rec, files, tmp_path, TINY_PLAN, step_duration_s=1.0, start_delay_s=30.0, fail_at_step=1,
+                  wait_at_step=0, wait_s=3.0, fail_reason="the way to w1 is blocked")
     plans = rec.of("/plan")
     assert [p["plan_id"] for p in plans] == ["plansys2-1", "plansys2-2"]
     assert plans[1]["prefix"] == [{"action": "calibrate", "args": ["rover0", "cam0", "w0"]}]
@@ -145,6 +151,18 @@ def test_a_failed_action_and_the_new_executing_plan_are_followed(ps2: Any, tmp_p
     diag = rec.diag["plansys2_bridge"]
     assert diag["failures"] == "1" and diag["late"] == "0"
     # Calibrating was explained in the first plan and stays explained; the new plan needs only the drive back.
-    said = [(e["plan_id"], e["step"]["index"]) for e in rec.of("/explanation")]
+    said = [(e["plan_id"], e["step"]["index"]) for e in explanations(rec)]
     assert said[0] == ("plansys2-1", 0) and len(said) == 2 and said[1][0] == "plansys2-2"
     assert summary["plans"] == 2 and summary["surprises"] == 0, summary
+    assert summary["explanations"] == 2  # the events told are not explanations
+    rec.spin_until(lambda: len(told(rec)) >= 4, 10.0, "the events told")
+    events = told(rec)
+    assert [e["event"] for e in events] == ["wait", "shift", "failure", "replan"], events
+    assert events[0]["step"]["index"] == 0 and "until" in events[0]["sentence"]
+    assert events[1]["sentence"].startswith("The rest of my plan runs 3")
+    assert events[2]["sentence"] == "I could not move rover0, w0 and w1: the way to w1 is blocked."
+    assert events[2]["step"] == {"index": 1, "action": "move", "args": ["rover0", "w0", "w1"]}
+    assert events[3]["plan_id"] == "plansys2-2" and events[3]["sentence"].startswith(
+        "I have a new plan because I could not move rover0, w0 and w1")
+    assert all("sequence" in e for e in events[:3])  # told from the trace, known by its sequence
+    assert rec.diag["plansys2_bridge"]["events"] == "4"

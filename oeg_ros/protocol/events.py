@@ -332,3 +332,57 @@ class TraceFollower:
                 if (plan_id, index) not in self._failed:
                     out.append(self._failure(plan_id, index, step, message, None))
         return out
+
+
+class OegEvents:
+    """rover_executor's failures and replans (/plan_step FAILED, a /plan that replaces another) as Told.
+
+    The oeg executor has no trace: its /plan_step says what failed and why
+    (``message``), its /plan what it replaces and why (``reason``). A replan is
+    told only against a plan this node saw run itself (a node started again
+    gets the latest /plan latched, and must not tell it again); told keys
+    from the latched /explanation (:meth:`learn`) cover the rest. Not
+    thread-safe: the explainer's callbacks call it, one at a time.
+    """
+
+    def __init__(self, words: EventWords) -> None:
+        self.words = words
+        self.told = Keys()
+        self._plans: OrderedDict[str, tuple[int, tuple[Step, ...]]] = OrderedDict()  # plan_id -> (len(prefix), steps)
+        self._ran: Keys = Keys()  # plans seen running here
+        self._failed: dict[str, Step | None] = {}  # plan_id -> its failed step
+
+    def learn(self, payload: Mapping[str, Any]) -> None:
+        if payload.get("source") == "oeg":
+            self.told.add(told_key(payload))
+
+    def _tell(self, told: Told) -> list[Told]:
+        key = told_key(told.payload())
+        if key in self.told:
+            return []
+        self.told.add(key)
+        return [told]
+
+    def step(self, plan_id: str, index: int, step: Step | None, status: str, message: str = "") -> list[Told]:
+        """One /plan_step status; a FAILED step is told with its message."""
+        if status in ("EXECUTING", "SUCCEEDED", "FAILED"):
+            self._ran.add((plan_id,))
+        if status != "FAILED":
+            return []
+        self._failed[plan_id] = step
+        while len(self._failed) > 2:
+            del self._failed[next(iter(self._failed))]
+        return self._tell(Told("failure", self.words.failure(step, message), plan_id, index, step, source="oeg"))
+
+    def plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step], replaces: str | None) -> list[Told]:
+        """A /plan; when it replaces a plan seen running here, tell what it changes."""
+        old = self._plans.get(replaces) if replaces else None
+        self._plans[plan_id] = (len(prefix), tuple(steps))
+        while len(self._plans) > 2:
+            self._plans.popitem(last=False)
+        if old is None or replaces is None or (replaces,) not in self._ran:
+            return []
+        done = len(prefix) - old[0]
+        why = f"I could not {self.words.step(self._failed[replaces])}" if replaces in self._failed else ""
+        text = self.words.replan(old[1][max(done, 0):], steps, why)
+        return self._tell(Told("replan", text, plan_id, 0, steps[0] if steps else None, source="oeg"))

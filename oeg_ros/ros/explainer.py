@@ -9,6 +9,10 @@ A step the scan has not decided yet is cleared by the scan thread the moment
 it is. The scan has its own thread rather than a callback group because it
 must progress whatever executor the node is added to (the in-process tests
 spin all nodes in one single-threaded executor).
+
+The executor's own failures and replans are told too, on /explanation with
+``kind: event`` (:class:`oeg_ros.protocol.events.OegEvents`), in the
+callbacks: telling them never waits for the scan, nor delays a clearance.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import answers, messages
+from oeg_ros.protocol.event_words import EventWords
+from oeg_ros.protocol.events import OegEvents, Told
 from oeg_ros.protocol.session import NODE_STRATEGIES, Clearance, Session
 from oeg_ros.protocol.timing import EventLog
 from oeg_ros.resources import demo_dir
@@ -57,6 +63,7 @@ class Explainer(JsonNode):
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
         self.events = EventLog(timeline or None, "explainer")
+        self.told_events = OegEvents(EventWords(self.session.narrator))
         # The latest PENDING for a plan not received yet (one: the executor waits on one step at a time).
         self._parked: dict[str, Any] | None = None
         self._parked_evicted = 0
@@ -69,6 +76,8 @@ class Explainer(JsonNode):
         """Start serving: subscribe (the latched plan arrives now) and start the scan thread."""
         if not self._subscribed:
             self._subscribed = True
+            # What was told before a restart (latched), before the latched plan: not told again.
+            self.json_subscription("/explanation", self._heard)
             self.json_subscription("/plan", self._plan)
             self.json_subscription("/plan_step", self.on_step)
             self.json_subscription("/human_model/update", self._update)
@@ -96,7 +105,21 @@ class Explainer(JsonNode):
         if self.events is not None:
             self.events.write(kind, t, **fields)
 
+    def _heard(self, payload: dict[str, Any]) -> None:
+        if messages.is_event(payload):
+            self.told_events.learn(payload)
+
+    def _tell(self, told: list[Told]) -> None:
+        for t in told:
+            self.pub_explanation(t.payload())
+            self.diag.count("events")
+            self.get_logger().info(f"{t.event}: {t.sentence}")
+
     def on_step(self, payload: dict[str, Any]) -> None:
+        if payload["status"] != "PENDING" and self.session.follows(payload["plan_id"]):
+            self._tell(self.told_events.step(payload["plan_id"], payload["step"]["index"],
+                                             messages.step_from_json(payload["step"]), payload["status"],
+                                             payload.get("message", "")))
         if payload["status"] == "PENDING":
             self._pending(payload)
         elif payload["status"] == "EXECUTING" and payload.get("cleared") is False:
@@ -108,6 +131,7 @@ class Explainer(JsonNode):
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
         self.session.start_plan(plan_id, prefix, steps)
+        self._tell(self.told_events.plan(plan_id, prefix, steps, payload.get("replaces")))
         self._event("plan", time.time(), plan_id=plan_id)
         self._wake.set()
         self._publish_counts()

@@ -9,6 +9,15 @@ soon as the one before it ended. A PlanItem's time is the plan's schedule
 (``planned_step_s`` per step); ``step_duration_s`` is how long the
 simulation really takes. An injected failure plays PlanSys2's controller
 too: it replans from the current state and publishes a new executing_plan.
+
+It also publishes PlanSys2's execution trace (``executor/execution_trace``,
+plansys2_msgs/ExecutionEvent, with its QoS), as PlanSys2's ExecutionTrace
+does: PLAN_START, then for each action PERFORM, START and END (or FAILURE,
+and PLAN_END "failed"), PLAN_END at the end. ``wait_at_step`` makes a step
+wait ``wait_s`` for its at start requirements first (WAIT), which starts it
+late and shifts the rest of the plan (SHIFT). As with PlanSys2, a failed plan
+ends, and the controller's new plan is a new PLAN_START. ``trace:=false``
+plays a PlanSys2 from before the trace.
 """
 
 from __future__ import annotations
@@ -22,9 +31,10 @@ from builtin_interfaces.msg import Duration, Time
 
 from oeg_ros import api
 from oeg_ros.core.errors import UsageError
-from oeg_ros.core.model import Step, read_plan
+from oeg_ros.core.model import Step, atom_text, read_plan
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
+from oeg_ros.protocol.events import NS, EventType
 from oeg_ros.protocol.plansys2 import Item, Status
 from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for, run_mission
@@ -33,8 +43,13 @@ from oeg_ros.ros.plansys2 import (
     ACTION_EXECUTION_INFO_QOS,
     EXECUTING_PLAN,
     EXECUTING_PLAN_QOS,
+    EXECUTION_TRACE,
+    EXECUTION_TRACE_QOS,
     msg_types,
+    trace_type,
 )
+
+LATE_S = 0.5  # a start this much later than the plan (as already shifted) shifts the rest of it
 
 
 class SimulatedPlansys2Executor(JsonNode):
@@ -52,11 +67,17 @@ class SimulatedPlansys2Executor(JsonNode):
         self.planned_step = self.param("planned_step_s", 1.0, "each step's duration in the published plan")
         self.start_delay = self.param("start_delay_s", 0.0, "seconds between publishing the plan and its first step")
         self.fail_at_step = self.param("fail_at_step", -1, "fail this step of the first plan, then replan (-1 off)")
+        self.fail_reason = self.param("fail_reason", "its performer gave up (injected failure)",
+                                      "why the injected failure failed (the trace's FAILURE detail)")
+        self.wait_at_step = self.param("wait_at_step", -1, "this step of the first plan waits wait_s for its at "
+                                       "start requirements before it starts (-1 off)")
+        self.wait_s = self.param("wait_s", 3.0, "how long that step waits")
+        trace = self.param("trace", True, "publish the execution trace (false: a PlanSys2 from before it)")
         self.min_subscribers = self.param("min_subscribers", 0,
                                           "start once action_execution_info has this many subscribers")
         self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
-        if self.step_duration < 0 or self.planned_step <= 0 or self.start_delay < 0:
-            raise UsageError("step_duration_s and start_delay_s must be >= 0, planned_step_s > 0")
+        if self.step_duration < 0 or self.planned_step <= 0 or self.start_delay < 0 or self.wait_s < 0:
+            raise UsageError("step_duration_s, start_delay_s and wait_s must be >= 0, planned_step_s > 0")
         self.robot = api.load_pair(dom, prob)[0]
         self.oracle = oracle or api.make_oracle(planner, timeout)
         given = read_plan(plan_file) if plan_file else None
@@ -65,6 +86,11 @@ class SimulatedPlansys2Executor(JsonNode):
         self.Plan, self.PlanItem, self.Info = msg_types()
         self.pub_plan = self.create_publisher(self.Plan, EXECUTING_PLAN, EXECUTING_PLAN_QOS)
         self.pub_info = self.create_publisher(self.Info, ACTION_EXECUTION_INFO, ACTION_EXECUTION_INFO_QOS)
+        self.Event: Any = trace_type() if trace else None
+        self.pub_trace = None if self.Event is None else \
+            self.create_publisher(self.Event, EXECUTION_TRACE, EXECUTION_TRACE_QOS)
+        self._seq = 0  # the trace numbers its events across plans, as PlanSys2's does
+        self._plan_start = self._shift = 0.0
         self.done = threading.Event()
         self.exit_code = 0
         self._lock = threading.Lock()
@@ -114,6 +140,52 @@ class SimulatedPlansys2Executor(JsonNode):
                 except Exception:  # noqa: BLE001 - the context may be shutting down
                     return
 
+    def _trace(self, kind: EventType, action: str = "", detail: str = "", planned_time: float = 0.0) -> None:
+        """One ExecutionEvent, as PlanSys2's ExecutionTrace::event makes it."""
+        if self.pub_trace is None:
+            return
+        self._seq += 1
+        now = self.get_clock().now().nanoseconds
+        msg = self.Event(type=int(kind), sequence=self._seq, plan_time=now / NS - self._plan_start, action=action,
+                         planned_time=planned_time, shift=self._shift, detail=detail)
+        msg.stamp = Time(sec=now // NS, nanosec=now % NS)
+        try:
+            self.pub_trace.publish(msg)
+        except Exception:  # noqa: BLE001 - the context may be shutting down
+            pass
+
+    def _waits_for(self, step: Step) -> str:
+        """What the step waits for: its at start requirements that the world does not change by itself."""
+        ground = self.robot.ground(step)
+        static = {a[0] for a in self.robot.init} - {a[0] for act in self.robot.actions for a in act.add | act.delete}
+        wanted = sorted(atom_text(a) for a in ground.pre if a[0] not in static) or sorted(map(atom_text, ground.pre))
+        return "its at start requirements: " + " ".join(wanted[:1])
+
+    def _run_step(self, index: int, step: Step, item: Item, info: Any, first: bool) -> bool:
+        """Run one step as PlanSys2 would, trace included; False when it failed (injected)."""
+        name = item.full_name
+        if first and index == self.wait_at_step:
+            self._trace(EventType.WAIT, name, self._waits_for(step))
+            if self._stop.wait(self.wait_s):
+                return True
+        self._trace(EventType.PERFORM, name, f"{step.action}_performer (simulated)")
+        self._set(info, Status.EXECUTING, 0.0)
+        self._trace(EventType.START, name, planned_time=item.time)
+        late = time.time() - self._plan_start - item.time - self._shift
+        if late >= LATE_S:
+            self._shift += late
+            self._trace(EventType.SHIFT, detail=f"{name} started {late:.1f} s late")
+        if self._stop.wait(self.step_duration):
+            return True
+        if first and index == self.fail_at_step:
+            self._set(info, Status.FAILED, 0.5, "injected failure")
+            self._trace(EventType.FAILURE, name, self.fail_reason)
+            self._trace(EventType.PLAN_END, detail="failed")
+            self.get_logger().warning(f"step {index} {step.text()} failed (injected); replanning")
+            return False
+        self._trace(EventType.END, name, planned_time=item.time + item.duration)
+        return True
+
     # -- the mission ---------------------------------------------------------------------------
     def _wait_for_subscribers(self) -> None:
         deadline = time.monotonic() + self.discovery_timeout
@@ -140,19 +212,21 @@ class SimulatedPlansys2Executor(JsonNode):
             self.get_logger().info(f"executing plan of {len(steps)} steps")
             if self._stop.wait(self.start_delay):
                 return
+            self._plan_start, self._shift = time.time(), 0.0
+            self._trace(EventType.PLAN_START, detail=f"each action as soon as it can, {len(steps)} actions, "
+                        "simulated")
             failed = None
-            for index, (step, info) in enumerate(zip(steps, infos)):
-                self._set(info, Status.EXECUTING, 0.0)
-                if self._stop.wait(self.step_duration):
+            for index, (step, item, info) in enumerate(zip(steps, items, infos)):
+                ok = self._run_step(index, step, item, info, first=not failed_once)
+                if self._stop.is_set():
                     return
-                if index == self.fail_at_step and not failed_once:
+                if not ok:
                     failed_once, failed = True, index
-                    self._set(info, Status.FAILED, 0.5, "injected failure")
-                    self.get_logger().warning(f"step {index} {step.text()} failed (injected); replanning")
                     break
                 state = self.robot.ground(step).apply(state)
                 self._set(info, Status.SUCCEEDED, 1.0)
             if failed is None:
+                self._trace(EventType.PLAN_END, detail="succeeded")
                 self.get_logger().info("plan succeeded")
                 return
             steps, _ = api.robot_plan(self.oracle, self.robot.with_init(state), None)
