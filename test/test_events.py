@@ -82,7 +82,7 @@ def test_a_long_wait_is_told_once_with_what_it_waits_for(words: EventWords) -> N
     assert f.poll(at(2.5)) == []
     told = f.poll(at(3.5))
     assert [t.sentence for t in told] == [
-        "I have waited 2.5 seconds to take the image with cam0, until cam0 is calibrated."]
+        "I am waiting to take the image with cam0 until cam0 is calibrated, 2.5 seconds so far."]
     assert (told[0].event, told[0].index, told[0].sequence) == ("wait", 2, 5)
     assert f.poll(at(9.0)) == [] and f.take(ev(EventType.START, 6, 9.0, IMAGE), at(9.0)) == []
 
@@ -109,8 +109,11 @@ def test_after_a_failure_the_new_plan_says_it_replaces_the_failed_action(words: 
     f.take(ev(EventType.PLAN_START, 7, 4.0, detail="each action as soon as it can"), at(4.0))
     told = f.new_plan("plansys2-2", (TAKE, BACK), (TAKE, BACK))
     assert [(t.sentence, t.sequence) for t in told] == [
-        ("I have a new plan because I could not take the image with cam0: I will take the image with cam0 and "
-         "then drive from w1 to w0.", 7)]
+        ("I have a new plan because I could not take the image with cam0: I will take the image with cam0 again "
+         "and go on as planned.", 7)]
+    assert words.replan((TAKE, BACK), (BACK, TAKE)) == ("I have a new plan: I will do the same steps in another "
+                                                         "order, first drive from w1 to w0 and then take the image "
+                                                         "with cam0.")
 
 
 def test_without_a_trace_a_failure_is_told_from_action_execution_info_at_once(words: EventWords) -> None:
@@ -146,7 +149,7 @@ def test_a_wait_whose_end_arrives_before_it_is_told_with_its_true_length(words: 
     assert f.take(ev(EventType.START, 6, 4.0, IMAGE), at(4.0)) == []
     told = f.take(ev(EventType.WAIT, 5, 1.0, IMAGE, "(calibrated cam0)"), at(4.1))
     assert [t.sentence for t in told] == [
-        "I have waited 3 seconds to take the image with cam0, until cam0 is calibrated."]
+        "I waited 3 seconds to take the image with cam0, until cam0 is calibrated."]
 
 
 def test_a_restart_mid_plan_tells_nothing_twice_and_what_it_missed_once(words: EventWords) -> None:
@@ -208,7 +211,7 @@ def test_the_oeg_executor_s_failure_and_replan_are_told_once_and_only_for_a_plan
                                                          "oeg")]
     told = oeg.plan("run-2", (MOVE_STEP,), (TAKE, BACK), "run-1")
     assert [t.sentence for t in told] == ["I have a new plan because I could not take the image with cam0: I will "
-                                          "take the image with cam0 and then drive from w1 to w0."]
+                                          "take the image with cam0 again and go on as planned."]
     for t in failed + told:
         messages.validate("explanation", t.payload())
     # Started again: the latched /plan of run-2 tells nothing (run-1 never ran here), nor what was learned.

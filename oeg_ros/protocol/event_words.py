@@ -111,14 +111,17 @@ class EventWords:
         why = _listing(unmet) if unmet else self.detail(detail, holds=True)
         return f"I could not {self.step(step)}" + (f": {why}." if why else ".")
 
-    def wait(self, step: Step | None, seconds: float, detail: str) -> str:
-        """ "I have waited 3 seconds to take the image ..., until camera0 is calibrated for rover0." """
+    def wait(self, step: Step | None, seconds: float, detail: str, ongoing: bool = False) -> str:
+        """ "I waited 3 seconds to take the image ..., until camera0 is calibrated for rover0."
+
+        ``ongoing``: it still waits ("I am waiting to take the image ... until ..., 2 seconds so far").
+        """
         wanted = self.facts(detail, holds=True)
-        head = f"I have waited {_seconds(seconds)} to {self.step(step)}"
-        if wanted:
-            return f"{head}, until {_listing(wanted)}."
         said = self.detail(detail, holds=True)
-        return f"{head}: I wait for {said}." if said else f"{head}."
+        what = f" until {_listing(wanted)}" if wanted else (f" for {said}" if said else "")
+        if ongoing:
+            return f"I am waiting to {self.step(step)}{what}, {_seconds(seconds)} so far."
+        return f"I waited {_seconds(seconds)} to {self.step(step)}{',' if what else ''}{what}."
 
     def shift(self, seconds: float, detail: str) -> str:
         """ "The rest of my plan runs 3 seconds later than planned: I started to take the image ... late." """
@@ -133,10 +136,10 @@ class EventWords:
             "I had to stop my plan: a requirement of the mission does not hold."
 
     def replan(self, old: Sequence[Step], new: Sequence[Step], why: str = "") -> str:
-        """What a new plan changes in the old one's remaining steps, most visible first.
+        """What a new plan changes in the old one's remaining steps.
 
         ``old``: what was still to do; ``new``: the new plan. Steps both have
-        are not named unless nothing else changes ("I will do the same again").
+        are not named; when nothing else changes, it says it tries again.
         """
         common = list(old)
         added = []
@@ -158,8 +161,12 @@ class EventWords:
             parts.append(f"I will no longer {self._steps(dropped)}")
         if added:
             parts.append(f"I will now {self._steps(added)}")
-        if not parts:
-            parts.append(f"I will {self._steps(list(new))}" if new else "there is nothing left to do")
+        if not parts and not new:
+            parts.append("there is nothing left to do")
+        elif not parts and list(new) == list(old):
+            parts.append(f"I will {self.step(new[0])} again and go on as planned")
+        elif not parts:
+            parts.append(f"I will do the same steps in another order, first {self._steps(list(new)[:2])}")
         return f"{lead}: " + "; ".join(parts) + "."
 
     def _steps(self, steps: Sequence[Step]) -> str:

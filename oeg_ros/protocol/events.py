@@ -312,12 +312,12 @@ class TraceFollower:
             self._ended = ""
         return []
 
-    def _waited(self, wait: TraceEvent, until_ns: int) -> list[Told]:
+    def _waited(self, wait: TraceEvent, until_ns: int, ongoing: bool = False) -> list[Told]:
         if until_ns - wait.stamp_ns < self.wait_ns or ("trace", *wait.key) in self.told:
             return []
         plan_id, index, step = self._where(wait.action)
-        told = Told("wait", self.words.wait(step, (until_ns - wait.stamp_ns) / NS, wait.detail), plan_id, index,
-                    step, wait.sequence, wait.stamp_ns)
+        text = self.words.wait(step, (until_ns - wait.stamp_ns) / NS, wait.detail, ongoing)
+        told = Told("wait", text, plan_id, index, step, wait.sequence, wait.stamp_ns)
         self._tell(told)
         return [told]
 
@@ -325,7 +325,7 @@ class TraceFollower:
         out: list[Told] = []
         for wait in list(self._waits.values()):
             if now_ns - wait.stamp_ns >= self.wait_ns and ("trace", *wait.key) not in self.told:
-                out += self._waited(wait, now_ns)  # still waiting: told once, with the wait so far
+                out += self._waited(wait, now_ns, ongoing=True)  # still waiting: told once, with the wait so far
         for (plan_id, index), (deadline, step, message) in list(self._reports.items()):
             if now_ns >= deadline:
                 del self._reports[(plan_id, index)]

@@ -51,6 +51,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--planner-timeout", type=positive_float, default=120.0, help="seconds per planner call")
     p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
     p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
+    p.add_argument("--wait-at-step", type=int, default=-1,
+                   help="plansys2: this step waits 3 s for its requirements first, which shifts the plan (told)")
     p.add_argument("--clearance-timeout", type=positive_float, default=900.0,
                    help="longest wait of the executor for the explainer, per step")
     p.add_argument("--executor", choices=EXECUTORS, default="oeg",
@@ -164,7 +166,8 @@ def plansys2_commands(args: argparse.Namespace, models: dict[str, object], human
              "source": "plansys2", "explanation_wait_s": float(args.run_timeout)}),
         "plansys2_executor_sim": node_command("plansys2_executor_sim") + ros_args(
             {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
-             "start_delay_s": float(args.start_delay), "plan_file": args.plan or "", "min_subscribers": 2}),
+             "start_delay_s": float(args.start_delay), "plan_file": args.plan or "", "min_subscribers": 2,
+             "wait_at_step": args.wait_at_step}),
     }
 
 
