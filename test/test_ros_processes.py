@@ -99,7 +99,7 @@ def start_all(nodes: Nodes, files: dict[str, str], **executor: Any) -> None:
 
 
 def explained(rec: Recorder) -> list[tuple[str, int]]:
-    return [(e["plan_id"], e["step"]["index"]) for e in rec.of("/explanation")]
+    return [(e["plan_id"], e["step"]["index"]) for e in rec.of("/explanation") if e.get("kind") != "event"]
 
 
 def oeg_command() -> list[str]:
@@ -202,10 +202,16 @@ def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> 
     assert [s["step"]["index"] for s in rec.of("/plan_step", status="FAILED", plan_id=first["plan_id"])] == [1]
     # e1 stays explained; the new plan gets only the explanation still needed (before driving back).
     assert explained(rec) == [(first["plan_id"], 0), (second["plan_id"], 2)]
-    assert rec.of("/explanation")[1]["changes"] == [BASE_CHANGE]
+    assert [e for e in rec.of("/explanation") if "changes" in e][1]["changes"] == [BASE_CHANGE]
     assert rec.order_problems() == []
     summary = rec.summaries()[-1]
     assert (summary["surprises"], summary["explanations"], summary["plans"]) == (0, 2, 2)
+    # The explainer told the failure and the replan, in words, once each.
+    told = rec.of("/explanation", kind="event")
+    assert [(e["event"], e["plan_id"], e["source"]) for e in told] == [
+        ("failure", first["plan_id"], "oeg"), ("replan", second["plan_id"], "oeg")]
+    assert told[0]["sentence"] == "I could not move rover0, w0 and w1: injected failure."
+    assert told[1]["sentence"].startswith("I have a new plan because I could not move rover0, w0 and w1")
 
 
 def test_explainer_killed_and_restarted_mid_plan_loses_and_repeats_nothing(world: Any) -> None:

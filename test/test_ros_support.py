@@ -186,14 +186,14 @@ class Recorder:
         """
         sent = dict[tuple[str, int], int]()
         for (topic, p), ns in zip(self.events, self.sent_ns):
-            if topic == "/explanation":
+            if topic == "/explanation" and not messages.is_event(p):
                 sent.setdefault((p["plan_id"], p["step"]["index"]), ns)
         problems = []
         for i, ((topic, p), ns) in enumerate(zip(self.events, self.sent_ns)):
             if topic == "/plan_step" and p["status"] == "EXECUTING" and p.get("explained"):
                 key = (p["plan_id"], p["step"]["index"])
-                received_before = any(t == "/explanation" and (q["plan_id"], q["step"]["index"]) == key
-                                      for t, q in self.events[:i])
+                received_before = any(t == "/explanation" and not messages.is_event(q)
+                                      and (q["plan_id"], q["step"]["index"]) == key for t, q in self.events[:i])
                 published_before = key in sent and 0 < sent[key] <= ns
                 if not (received_before or published_before):
                     problems.append(f"step {key[1]} of {key[0]} ran before its explanation")
