@@ -39,7 +39,7 @@ def plan_of(plan_id: str = "plansys2-1"):  # type: ignore[no-untyped-def]
 
 
 def follower(words: EventWords, started: int = T0, plan_id: str = "plansys2-1") -> TraceFollower:
-    f = TraceFollower(words, plan_of(plan_id), started, wait_s=2.0, shift_s=1.0, settle_s=2.0, trace_wait_s=2.0)
+    f = TraceFollower(words, plan_of(plan_id), started, wait_s=2.0, shift_s=1.0, trace_wait_s=2.0)
     f.new_plan(plan_id, None, ())
     return f
 
@@ -152,26 +152,32 @@ def test_a_wait_whose_end_arrives_before_it_is_told_with_its_true_length(words: 
         "I waited 3 seconds to take the image with cam0, until cam0 is calibrated."]
 
 
-def test_a_restart_mid_plan_tells_nothing_twice_and_what_it_missed_once(words: EventWords) -> None:
+def test_a_restart_mid_plan_tells_nothing_twice(words: EventWords) -> None:
     first = follower(words)
     said = first.take(ev(EventType.FAILURE, 5, 3.0, IMAGE, "(calibrated cam0)"), at(3.0))
     said += first.take(ev(EventType.WAIT, 6, 4.0, MOVE, "(calibrated cam0)"), at(4.0)) + first.poll(at(7.0))
     assert [t.event for t in said] == ["failure", "wait"]
-    # Started again at t=10: /explanation (latched) gives what was said, the trace its history, in any order.
+    # Started again at t=10, mid-plan: the trace (transient local) delivers its history again, in any order.
     again = follower(words, started=at(10.0))
     history = [ev(EventType.PLAN_START, 1, 0.0), ev(EventType.FAILURE, 5, 3.0, IMAGE, "(calibrated cam0)"),
                ev(EventType.WAIT, 6, 4.0, MOVE, "(calibrated cam0)"), ev(EventType.START, 7, 8.0, MOVE),
                ev(EventType.SHIFT, 8, 8.0, detail="late", shift=4.0)]
-    assert again.take(history[2], at(10.1)) == []  # before settle_s: held
-    for payload in (t.payload() for t in said):
-        again.learn(payload)
-    for e in (history[4], history[0], history[3], history[1]):
+    for e in reversed(history):
         assert again.take(e, at(10.5)) == []
-    told = again.poll(at(12.5))
-    assert [t.event for t in told] == ["shift"]  # the one the first never told
-    assert again.poll(at(20.0)) == []
-    # An executor started again numbers from 1 again, later: that is news.
+    assert again.poll(at(20.0)) == [] and again.before_start == len(history)
+    # What comes after the start is told; an executor started again numbers from 1 again, later: news.
+    assert [t.event for t in again.take(ev(EventType.SHIFT, 9, 11.0, detail="late", shift=5.0), at(11.0))] == \
+        ["shift"]
     assert [t.event for t in again.take(ev(EventType.FAILURE, 5, 30.0, IMAGE, "x"), at(30.0))] == ["failure"]
+    # Heard on /explanation (its writer still up): not told again, whatever delivers it once more.
+    third = follower(words, started=at(0.0))
+    for t in said:
+        third.learn(t.payload())
+    assert third.take(history[1], at(12.0)) == [] and third.take(history[2], at(12.0)) == []
+    assert third.poll(at(12.0)) == []
+    # Delivered long after it happened (a stalled link): not told.
+    assert third.take(ev(EventType.SHIFT, 10, 13.0, detail="late", shift=9.0), at(100.0)) == []
+    assert third.stale == 1
 
 
 def test_told_events_fit_the_schema_and_reach_the_history_and_the_transcript(words: EventWords) -> None:

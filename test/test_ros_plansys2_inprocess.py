@@ -49,11 +49,11 @@ class Plansys2Hand:
         self.trace_pub = rec.node.create_publisher(self.Event, EXECUTION_TRACE, EXECUTION_TRACE_QOS)
         self.seq = 0
 
-    def trace(self, kind: int, index: int | None = None, detail: str = "") -> None:
+    def trace(self, kind: int, index: int | None = None, detail: str = "", shift: float = 0.0) -> None:
         self.seq += 1
         action = "" if index is None else Item(float(index), STEPS[index], 1.0).full_name
         self.trace_pub.publish(self.Event(type=kind, sequence=self.seq, stamp=self.rec.node.get_clock().now().to_msg(),
-                                          action=action, detail=detail))
+                                          action=action, detail=detail, shift=shift))
 
     def plan(self, actions: list[str]) -> None:
         self.plan_pub.publish(self.Plan(items=[self.PlanItem(time=float(i), action=a, duration=1.0)
@@ -174,3 +174,37 @@ def test_bridge_without_a_trace_tells_the_failure_action_execution_info_reports(
     rec.spin_until(lambda: len(events(rec)) == 1, WAIT_S, "the failure told")
     assert events(rec)[0]["sentence"].startswith("I could not calibrate")
     assert "sequence" not in events(rec)[0]
+
+
+def test_a_bridge_started_again_mid_plan_does_not_tell_the_trace_s_history_again(bridge: Any,
+                                                                                 tmp_path: Path) -> None:
+    from rclpy.parameter import Parameter
+
+    from oeg_ros.protocol.events import EventType
+    from oeg_ros.ros.plansys2_bridge import Plansys2Bridge
+
+    rec, hand = bridge
+    rec.spin_until(lambda: hand.trace_pub.get_subscription_count() >= 1, WAIT_S, "the bridge to follow the trace")
+    hand.plan(STEPS)
+    hand.trace(EventType.PLAN_START)
+    hand.info(0, Status.SUCCEEDED)
+    hand.trace(EventType.FAILURE, 1, "(calibrated cam0)")
+    rec.spin_until(lambda: len(events(rec)) == 1, WAIT_S, "the failure told")
+    # A second bridge joins mid-plan (as one started again would): the trace's history reaches it.
+    params = [Parameter(k, value=v) for k, v in write_tiny(tmp_path).items()] + [Parameter("warm_up", value=False)]
+    again = Plansys2Bridge(Oracle(ucs_backend), context=rec.ctx, parameter_overrides=params)
+    rec.executor.add_node(again)
+    try:
+        # (the FAILURE may also be known from the first bridge's latched /explanation, whichever comes first)
+        rec.spin_until(lambda: again.trace.before_start >= 1, WAIT_S, "the history delivered to the new bridge")
+        quiet_until = time.monotonic() + 1.0
+        rec.spin_until(lambda: time.monotonic() > quiet_until, WAIT_S, "a quiet while")
+        assert len(events(rec)) == 1
+        # What happens after it started, it tells (and so does the first bridge, still up).
+        hand.trace(EventType.SHIFT, detail="late", shift=2.0)
+        hand.trace(EventType.SHIFT, detail="later", shift=3.0)
+        rec.spin_until(lambda: len(events(rec)) == 5, WAIT_S, "two shifts told by each bridge")
+        assert [e["event"] for e in events(rec)[1:]] == ["shift"] * 4
+    finally:
+        again.close()
+        again.destroy_node()

@@ -11,11 +11,13 @@ why. The rest (a performer taking an action, its start and end, the plan's
 own start and end) is what the steps already show, and is not told.
 
 Never twice: a told event is known by its sequence and stamp (an executor
-started again numbers from 1 again, at a later stamp), and the told events
-are published on the latched /explanation, so a node started again learns
-what was said (:meth:`TraceFollower.learn`) before it tells the events that
-the trace's own history (transient local) delivers again: events stamped
-before the node started wait ``settle_s`` first. Without a trace (a PlanSys2
+started again numbers from 1 again, at a later stamp), and says both on
+/explanation. The trace is transient local: a node that starts (or starts
+again) mid-plan gets up to 1000 events from before its start. Those are not
+told: the node before it told them, or they are old news to a person who
+just started listening; what a node hears on /explanation while the writer
+that told it is still up is not told again either (:meth:`TraceFollower.learn`).
+Without a trace (a PlanSys2
 older than the trace) a failure is told from ``action_execution_info``
 alone; with one, that report waits ``trace_wait_s`` for the trace's word on
 the same failure, which says why, in whichever order the two topics arrive.
@@ -157,18 +159,16 @@ class TraceFollower:
     """PlanSys2's trace and failure reports -> :class:`Told` narrations; thread-safe, no ROS."""
 
     def __init__(self, words: EventWords, locate: Locate, started_ns: int, wait_s: float = 2.0,
-                 shift_s: float = 1.0, settle_s: float = 2.0, trace_wait_s: float = 2.0,
-                 max_age_s: float = 60.0) -> None:
+                 shift_s: float = 1.0, trace_wait_s: float = 2.0, max_age_s: float = 60.0) -> None:
         self.words, self.locate = words, locate
         self.started_ns = started_ns
         self.wait_ns, self.shift_s = int(wait_s * NS), shift_s
-        self.settle_ns, self.trace_wait_ns, self.max_age_ns = int(settle_s * NS), int(trace_wait_s * NS), \
-            int(max_age_s * NS)
+        self.trace_wait_ns, self.max_age_ns = int(trace_wait_s * NS), int(max_age_s * NS)
         self.told = Keys()
         self.live = False  # a trace was heard: failure reports wait for its word
         self.stale = 0  # events too old to tell when they came
+        self.before_start = 0  # events of the trace's history, from before this follower started
         self._lock = threading.Lock()
-        self._history: list[TraceEvent] = []  # delivered again from before we started: told after settle_s
         self._waits: OrderedDict[str, TraceEvent] = OrderedDict()  # action id -> its WAIT, not ended
         self._progress: OrderedDict[str, int] = OrderedDict()  # action id -> stamp it went on (out of order)
         self._reports: OrderedDict[tuple[str, int], tuple[int, Step | None, str]] = OrderedDict()
@@ -195,8 +195,8 @@ class TraceFollower:
             self.live = True
             if ("trace", *event.key) in self.told:
                 return []  # told before (a restart; the trace's history delivered it again)
-            if event.stamp_ns < self.started_ns and now_ns < self.started_ns + self.settle_ns:
-                self._history.append(event)
+            if event.stamp_ns < self.started_ns:
+                self.before_start += 1  # the trace's history: told before us, or old news
                 return []
             return self._handle(event, now_ns) + self._due(now_ns)
 
@@ -231,15 +231,9 @@ class TraceFollower:
             return [told]
 
     def poll(self, now_ns: int) -> list[Told]:
-        """What has become due with time: the history after settling, long waits, reports the trace left alone."""
+        """What has become due with time: long waits, failure reports the trace left alone."""
         with self._lock:
-            out: list[Told] = []
-            if self._history and now_ns >= self.started_ns + self.settle_ns:
-                history, self._history = sorted(self._history, key=lambda e: e.key), []
-                for event in history:
-                    if ("trace", *event.key) not in self.told:
-                        out += self._handle(event, now_ns)
-            return out + self._due(now_ns)
+            return self._due(now_ns)
 
     # -- the rules ----------------------------------------------------------------------------------
     def _tell(self, told: Told) -> None:

@@ -30,7 +30,6 @@ Reasoning stays in :class:`oeg_ros.protocol.session.Session` and
 from __future__ import annotations
 
 import sys
-import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -78,15 +77,13 @@ class Plansys2Bridge(JsonNode):
             self.diag.set_count(key, 0)
         trace_topic = self.param("execution_trace_topic", EXECUTION_TRACE, "PlanSys2's execution trace")
         self.trace = TraceFollower(
-            EventWords(self.session.narrator), self.follower.locate, time.time_ns(),
+            EventWords(self.session.narrator), self.follower.locate, self._now(),
             wait_s=self.param("event_wait_s", 2.0, "tell a wait once it is this long"),
             shift_s=self.param("event_shift_s", 1.0, "tell a shift of the plan of at least this much"),
-            settle_s=self.param("event_settle_s", 2.0, "after a start, wait this long for what /explanation "
-                                "says was told before telling the trace's older events"),
             trace_wait_s=self.param("event_trace_wait_s", 2.0, "with a trace, wait this long for its word on "
                                     "a failure that action_execution_info reported"),
             max_age_s=self.param("event_max_age_s", 60.0, "events older than this are not told"))
-        # What was told before a restart (latched): not told again.
+        # What was told (latched, while its writer is up): not told again.
         self.json_subscription("/explanation", self._heard)
         self.create_subscription(Plan, plan_topic, self.on_plan, EXECUTING_PLAN_QOS)
         self.create_subscription(Info, info_topic, self.on_info, ACTION_EXECUTION_INFO_QOS)
@@ -117,18 +114,22 @@ class Plansys2Bridge(JsonNode):
         self.worker.put(EXECUTING_PLAN, self._start, new)
         self._tell(self.trace.new_plan(new.plan_id, new.replaced_left, new.steps))
 
+    def _now(self) -> int:
+        # The node's clock, as PlanSys2 stamps its events with its own (sim time too, with use_sim_time).
+        return int(self.get_clock().now().nanoseconds)
+
     def on_trace(self, msg: Any) -> None:
         self.guard(EXECUTION_TRACE, self._trace, msg)
 
     def _trace(self, msg: Any) -> None:
-        self._tell(self.trace.take(event_of(msg), time.time_ns()))
+        self._tell(self.trace.take(event_of(msg), self._now()))
 
     def _heard(self, payload: dict[str, Any]) -> None:
         if messages.is_event(payload) and payload.get("source") == "plansys2":
             self.trace.learn(payload)
 
     def _poll_events(self) -> None:
-        self._tell(self.trace.poll(time.time_ns()))
+        self._tell(self.trace.poll(self._now()))
 
     def _tell(self, told: list[Told]) -> None:
         for t in told:
@@ -137,6 +138,7 @@ class Plansys2Bridge(JsonNode):
             self.get_logger().info(f"{t.event}: {t.sentence}")
         if told:
             self.diag.set_count("events_stale", self.trace.stale)
+            self.diag.set_count("events_before_start", self.trace.before_start)
             self.diag.publish()
 
     def on_info(self, msg: Any) -> None:
@@ -148,7 +150,7 @@ class Plansys2Bridge(JsonNode):
         for event in self.follower.report(full_name, action, args, status, message):
             if event.kind == "failed":
                 step = self.follower.step(event.plan_id, event.index)
-                self._tell(self.trace.report_failed(event.plan_id, event.index, step, event.message, time.time_ns()))
+                self._tell(self.trace.report_failed(event.plan_id, event.index, step, event.message, self._now()))
             self.worker.put(ACTION_EXECUTION_INFO, self._event, event)
 
     # -- worker jobs ----------------------------------------------------------------------
