@@ -18,6 +18,7 @@ nav:
   - The command line: cli.md
   - The ROS interface: ros.md
   - Running beside PlanSys2: plansys2.md
+  - What the executor does, in words: events.md
   - Semantics: semantics.md
   - Asking the robot: questions.md
   - The human study: study.md

@@ -59,6 +59,11 @@ plansys2_bridge:                # the explainer for PlanSys2's executor (docs/pl
     executing_plan_topic: executing_plan
     action_execution_info_topic: action_execution_info
     warm_up: true               # solve M^R and M^H from I at start, before the first plan
+    execution_trace_topic: executor/execution_trace   # PlanSys2's trace (docs/events.md)
+    event_wait_s: 2.0           # tell a wait once it is this long
+    event_shift_s: 1.0          # tell a shift of the plan of at least this much
+    event_trace_wait_s: 2.0     # wait this long for the trace's word on a failure action_execution_info reported
+    event_max_age_s: 60.0       # events older than this are not told
     autostart: true
 
 plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its topics, waits for nobody
@@ -70,6 +75,10 @@ plansys2_executor_sim:          # a simulated PlanSys2 executor: publishes its t
     planned_step_s: 1.0         # each step's duration in the published plan
     start_delay_s: 0.0          # from publishing the plan to its first action
     fail_at_step: -1            # fail this step of the first plan, then replan
+    fail_reason: its performer gave up (injected failure)   # the trace's FAILURE detail
+    wait_at_step: -1            # this step of the first plan waits wait_s before it starts (-1: off)
+    wait_s: 3.0                 # how long that step waits
+    trace: true                 # publish the execution trace (false: a PlanSys2 from before it)
     min_subscribers: 0          # start once action_execution_info has this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
     autostart: true

@@ -97,6 +97,9 @@ class MockHuman(JsonNode):
             if told and [c for c in told if c not in self.observer.changes]:
                 self.say(transcript.learned_line(len(self.observer.learn(told))))
             return
+        if messages.is_event(payload):
+            self.say(transcript.event_line(payload["sentence"]))  # what the robot did: nothing about its model
+            return
         changes = messages.changes_from_json(payload["changes"])
         note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
         try:

@@ -22,7 +22,7 @@ from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol.answers import QUESTION_BUDGET_S
 from oeg_ros.protocol.session import NODE_STRATEGIES
 from oeg_ros.resources import demo_dir
-from oeg_ros.ros.qos import ACTION_EXECUTION_INFO, EXECUTING_PLAN
+from oeg_ros.ros.qos import ACTION_EXECUTION_INFO, EXECUTING_PLAN, EXECUTION_TRACE
 
 Value = bool | int | float | str
 
@@ -137,11 +137,24 @@ PARAMS: tuple[ParamSpec, ...] = (
     P("action_execution_info_topic", ACTION_EXECUTION_INFO, "PlanSys2's progress topic", (BRIDGE,)),
     P("warm_up", True, "solve M^R and M^H from their initial states at start (the first questions of any "
       "plan's scan), so the first explanations are not late", (BRIDGE,)),
+    P("execution_trace_topic", EXECUTION_TRACE, "PlanSys2's execution trace (plansys2_msgs/ExecutionEvent)",
+      (BRIDGE,)),
+    P("event_wait_s", 2.0, "tell a wait once it is this long", (BRIDGE,)),
+    P("event_shift_s", 1.0, "tell a shift of the plan of at least this much", (BRIDGE,)),
+    P("event_trace_wait_s", 2.0, "with a trace, wait this long for its word on a failure that "
+      "action_execution_info reported", (BRIDGE,)),
+    P("event_max_age_s", 60.0, "events older than this are not told", (BRIDGE,)),
     # -- plansys2_executor_sim ------------------------------------------------------------------------------
     P("plan_file", "", "plan to run, any plan valid in M^R; empty: an optimal plan", (SIM,)),
     P("step_duration_s", 1.0, "how long each step really takes (0: at once)", (SIM,)),
     P("planned_step_s", 1.0, "each step's duration in the published plan", (SIM,)),
     P("start_delay_s", 0.0, "seconds from publishing the plan to its first action", (SIM,)),
+    P("fail_reason", "its performer gave up (injected failure)", "why the injected failure failed (the trace's "
+      "FAILURE detail)", (SIM,)),
+    P("wait_at_step", -1, "this step of the first plan waits wait_s for its at start requirements before it "
+      "starts (-1: off)", (SIM,)),
+    P("wait_s", 3.0, "how long that step waits", (SIM,)),
+    P("trace", True, "publish the execution trace (false: a PlanSys2 from before it)", (SIM,)),
     P("min_subscribers", 0, "start once action_execution_info has this many subscribers (or after "
       "discovery_timeout_s)", (SIM,)),
     # -- recorder -------------------------------------------------------------------------------------------

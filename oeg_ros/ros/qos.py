@@ -18,6 +18,7 @@ if TYPE_CHECKING:
 # PlanSys2's topic names (its ExecutorNode, jazzy-devel): relative, as PlanSys2 publishes them.
 EXECUTING_PLAN = "executing_plan"
 ACTION_EXECUTION_INFO = "action_execution_info"
+EXECUTION_TRACE = "executor/execution_trace"  # plansys2_msgs/ExecutionEvent, newer than jazzy-devel
 
 
 @dataclass(frozen=True)
@@ -54,8 +55,10 @@ class TopicQos:
 # outpaces a loaded mock human, and a KEEP_LAST queue then dropped the oldest
 # steps unseen (found by `oeg soak`). Readers of /plan keep a burst (the writer
 # still latches only its last plan), so every plan message of a burst is seen
-# and counted. PlanSys2's two topics are as its ExecutorNode offers them:
-# ``rclcpp::QoS(100).transient_local()`` and depth 100.
+# and counted. PlanSys2's topics are as its ExecutorNode offers them:
+# ``rclcpp::QoS(100).transient_local()``, depth 100, and for the execution
+# trace ``rclcpp::QoS(1000).transient_local()`` (a late subscriber gets the
+# last 1000 events).
 TOPIC_QOS: dict[str, TopicQos] = {q.topic: q for q in (
     TopicQos("/plan", depth=1, latched=True, read_depth=32),
     TopicQos("/plan_step", depth=100, keep_all=True),
@@ -68,6 +71,7 @@ TOPIC_QOS: dict[str, TopicQos] = {q.topic: q for q in (
     TopicQos("/diagnostics", depth=10, read_depth=100),
     TopicQos(EXECUTING_PLAN, depth=100, latched=True),
     TopicQos(ACTION_EXECUTION_INFO, depth=100),
+    TopicQos(EXECUTION_TRACE, depth=1000, latched=True),
 )}
 
 
