@@ -284,6 +284,8 @@ def reference_backend(model: Model, state: State, timeout: float = 0.0) -> PlanR
     ground = []
     for step in ground_steps(model):
         a = model.action_map[step.action]
+        if a.never:
+            continue  # a durative action whose own start rules out its later conditions runs nowhere
         b = {p: x for (p, _), x in zip(a.params, step.args)}
         ground.append((step, _bind(a.pre, b), _bind(a.neg_pre, b), _bind(a.add, b), _bind(a.delete, b), a.cost))
     tie = itertools.count()

@@ -15,6 +15,7 @@ from conftest import reference_backend
 
 from oeg_ros.core.model import AT_START, OVER_ALL, ActionSchema, Model, State, Step, durative_action
 from oeg_ros.core.oracle import Oracle, PlanResult, Status
+from oeg_ros.core.proofs import lower
 
 
 class Counting:
@@ -32,7 +33,7 @@ class Counting:
         res = reference_backend(model, state)
         if res.cost is not None and res.cost < bound:
             return res
-        return PlanResult(Status.UNSOLVABLE)
+        return PlanResult(Status.BOUNDED, bounds=lower(bound, "reference"))
 
 
 def blocked_road() -> Model:

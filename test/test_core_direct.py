@@ -9,6 +9,7 @@ process or temporary folder left behind.
 from __future__ import annotations
 
 import os
+import random
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -17,8 +18,19 @@ import pytest
 from conftest import SCENARIOS, reference_backend, write
 
 from oeg_ros import api
-from oeg_ros.core.model import ActionSchema, Model, Step, forced_states, validate
+from oeg_ros.core.model import (
+    AT_END,
+    AT_START,
+    OVER_ALL,
+    ActionSchema,
+    Model,
+    Step,
+    durative_action,
+    forced_states,
+    validate,
+)
 from oeg_ros.core.oracle import PlanResult, Status
+from oeg_ros.core.proofs import Claim
 from oeg_ros.planners.engines import DirectBackend
 from oeg_ros.planners.pddl_io import UPBackend
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, Search, run_portfolio, search_bin_dir
@@ -222,15 +234,15 @@ def test_first_proof_wins_and_the_slower_searches_are_stopped(tmp_path: Path, mo
     # A* answers in milliseconds, while the symbolic searches still wait
     # for the translator (a Python process): those are the ones stopped.
     out = run_portfolio(to_sas(task), to_pddl(model, model.init), PORTFOLIO, 60, BIN)
-    assert (out.status, out.winner) == (Status.SOLVED, "astar-lmcut-ss")
-    assert len([ln for ln in out.text.splitlines() if ln.startswith("(")]) == 15
+    assert (out.proof.claim, out.winner) == (Claim.EXACT, "astar-lmcut-ss")
+    assert out.proof.plan is not None and len(out.proof.plan) == 15
     assert _search_processes() == []
     assert list(scratch.iterdir()) == []
 
 
 def test_a_failing_search_does_not_stop_the_others_and_all_failing_falls_back() -> None:
     pytest.importorskip("up_symk")
-    bad = Search("bad", "no_such_search()")
+    bad = Search("bad", "no_such_search()", complete=True)
     good = PORTFOLIO[0]
     calls: list[int] = []
 
@@ -318,7 +330,8 @@ def test_a_search_with_a_stop_time_gives_its_core_to_the_others_but_never_stops_
     task = ground(model, model.init)
     scratch = tmp_path / "tmp"
     scratch.mkdir()
-    astar, fw = PORTFOLIO[0], Search("fw-direct", "sym_fw()")  # both read the direct task: no translator wait
+    # Both read the direct task: no translator wait.
+    astar, fw = PORTFOLIO[0], Search("fw-direct", "sym_fw()", complete=True)
     seen: list[set[str]] = []
 
     def running() -> set[str]:
@@ -335,10 +348,10 @@ def test_a_search_with_a_stop_time_gives_its_core_to_the_others_but_never_stops_
     try:
         watcher = threading.Thread(target=watch)
         watcher.start()
-        status = run_portfolio(to_sas(task), None, (astar, fw), 2.5, BIN, stops={astar.name: 0.5}).status
+        status = run_portfolio(to_sas(task), None, (astar, fw), 2.5, BIN, stops={astar.name: 0.5}).failure
         watcher.join()
         # Alone, a search with a stop time runs to the end of its budget.
-        alone = run_portfolio(to_sas(task), None, (astar,), 1.0, BIN, stops={astar.name: 0.2}).status
+        alone = run_portfolio(to_sas(task), None, (astar,), 1.0, BIN, stops={astar.name: 0.2}).failure
     finally:
         tempfile.tempdir = old
     assert status is Status.TIMEOUT and alone is Status.TIMEOUT
@@ -369,9 +382,75 @@ def test_below_answers_whether_anything_is_cheaper_than_a_bound(scenario: Any) -
             want = reference_backend(model, state)
             if want.cost is None or want.cost == 0:
                 continue
-            yes = direct.below(model, state, 60, want.cost + 1)
-            assert yes.status is Status.SOLVED and yes.plan is not None, name
-            assert validate(model, yes.plan, state).cost == yes.cost == want.cost
-            assert direct.below(model, state, 60, want.cost).status is Status.UNSOLVABLE, name
+            yes = direct.below(model, state, 60, want.cost + 1).proof
+            assert yes.plan is not None and yes.high < want.cost + 1, name
+            assert validate(model, yes.plan, state).cost == yes.high == want.cost
+            assert direct.below(model, state, 60, want.cost).proof.low >= want.cost, name
             checked += 1
     assert checked >= 5 and direct.fallbacks == 0
+
+
+# --------------------------------------------------------------------------
+# The encodings allow exactly what the model allows (one ground semantics: GroundAction).
+
+
+def never_model() -> Model:
+    """Only ``jump`` reaches the goal, and it never runs: its start deletes (ready), which it needs over all."""
+    jump = durative_action("jump", (), {("delete", AT_START, ("ready",)), ("pre", OVER_ALL, ("ready",)),
+                                        ("add", AT_END, ("goal",))})
+    assert jump.never
+    return Model("never", "n", (), (("ready", ()), ("goal", ())), (), (jump,), frozenset({("ready",)}),
+                 frozenset({("goal",)}))
+
+
+def contradiction_model() -> Model:
+    """flip(?x ?y) needs (p ?x) and (not (p ?y)): flip(a, a) needs p(a) both true and false, and is the only way."""
+    flip = ActionSchema("flip", (("?x", "obj"), ("?y", "obj")), pre=frozenset({("p", "?x")}),
+                        neg_pre=frozenset({("p", "?y")}), add=frozenset({("goal",)}))
+    setp = ActionSchema("set", (("?x", "obj"),), add=frozenset({("p", "?x")}))
+    return Model("flip", "f", (("obj", None),), (("p", ("obj",)), ("goal", ())), (("a", "obj"),), (flip, setp),
+                 frozenset(), frozenset({("goal",)}))
+
+
+@pytest.mark.parametrize("make", [never_model, contradiction_model], ids=["never", "p-and-not-p"])
+def test_the_direct_encodings_allow_no_action_the_model_forbids(make: Any) -> None:
+    model = make()
+    assert reference_backend(model, model.init).status is Status.UNSOLVABLE
+    task = ground(model, model.init)
+    assert all(model.ground(op.step).possible for op in task.operators)
+    # Every search, on the SAS+ task or on the PDDL the translator reads, proves it without the fallback.
+    for search in PORTFOLIO:
+        assert DirectBackend(_never, searches=(search,))(model, model.init, 60).status is Status.UNSOLVABLE
+
+
+def test_the_pddl_written_for_the_translator_leaves_out_an_action_that_never_runs() -> None:
+    domain, _ = to_pddl(never_model(), never_model().init)
+    assert "jump" not in domain
+
+
+def _random_lifted(rng: random.Random) -> Model:
+    """Two objects, a unary and a nullary predicate, actions over (?x ?y): p(?x) and (not p(?y)) meet at x = y."""
+    terms = [("p", "?x"), ("p", "?y"), ("q", "?x"), ("r",)]
+    actions = []
+    for i in range(3):
+        pick = rng.sample(terms, 3)
+        actions.append(ActionSchema(
+            f"a{i}", (("?x", "obj"), ("?y", "obj")), pre=frozenset(pick[:1]), neg_pre=frozenset(pick[1:2]),
+            add=frozenset(rng.sample(terms, 2)), delete=frozenset(rng.sample(terms, 1)), cost=rng.randint(1, 3)))
+    init = frozenset(at for at in [("p", "a"), ("q", "b"), ("r",)] if rng.random() < 0.5)
+    goal = frozenset(rng.sample([("p", "b"), ("q", "a"), ("r",)], 2))
+    return Model("lifted", "l", (("obj", None),), (("p", ("obj",)), ("q", ("obj",)), ("r", ())),
+                 (("a", "obj"), ("b", "obj")), tuple(actions), init, goal, has_costs=True)
+
+
+def test_random_lifted_models_get_the_reference_cost_from_both_encodings_without_a_fallback() -> None:
+    rng = random.Random(3)
+    by_name = {s.name: s for s in PORTFOLIO}
+    on_sas = DirectBackend(_never, searches=(by_name["astar-lmcut-ss"],), scout=False)
+    on_pddl = DirectBackend(_never, searches=(by_name["sym-bd"],), scout=False)
+    for _ in range(12):
+        model = _random_lifted(rng)
+        want = reference_backend(model, model.init)
+        for direct in (on_sas, on_pddl):
+            got = direct(model, model.init, 60)
+            assert (got.status, got.cost) == (want.status, want.cost), model.actions

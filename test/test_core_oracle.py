@@ -18,6 +18,7 @@ from oeg_ros.core.errors import PlannerError
 from oeg_ros.core.model import ActionSchema, Model, State, Step, validate
 from oeg_ros.core.oracle import Oracle, PlanResult, Status
 from oeg_ros.core.parallel import ThreadMap
+from oeg_ros.core.proofs import lower, upper
 
 # --------------------------------------------------------------------------
 # Interning from many threads.
@@ -223,7 +224,7 @@ def test_an_answer_learned_from_the_robot_planner_costs_no_call_here_or_along_it
     assert want.plan is not None
     rec = RecordingBackend(reference_backend)
     oracle = Oracle(rec)
-    oracle.learn(model, model.init, want)
+    oracle.record_optimal(model, model.init, want)
     assert oracle.h(model, model.init).cost == 3
     after = model.ground(want.plan[0]).apply(model.init)
     assert oracle.h(model, after).cost == 2
@@ -243,11 +244,11 @@ class BelowBackend(BoundedBackend):
         if self.detour:
             v = validate(model, self.detour, state)  # type: ignore[arg-type]
             if v.valid and v.cost < bound:
-                return PlanResult(Status.SOLVED, v.cost, self.detour)  # type: ignore[arg-type]
+                return PlanResult(Status.BOUNDED, bounds=upper(v.cost, self.detour))  # type: ignore[arg-type]
         best = reference_backend(model, state, timeout)
         if best.cost is not None and best.cost < bound:
             return best
-        return PlanResult(Status.UNSOLVABLE)
+        return PlanResult(Status.BOUNDED, bounds=lower(bound, "test"))
 
 
 def test_cheaper_keeps_a_plan_that_is_not_optimal_as_an_upper_bound_only() -> None:

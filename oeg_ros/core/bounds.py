@@ -13,7 +13,8 @@ one plan. Two facts bound the answer without a call:
 * upper: a plan valid in M from s (a hint such as the rest of the robot's
   plan, or a plan known to start in s) costs at least h*_M(s).
 
-When the two meet, h* is known. Both scans run under the cache's lock.
+Both come back as one :class:`oeg_ros.core.proofs.Proof`; when they meet,
+h* is known. Both scans run under the cache's lock.
 """
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ from collections.abc import Iterable, Sequence
 
 from oeg_ros.core.cache import PlanCache, model_key
 from oeg_ros.core.model import Model, State, Step, repair, validate
-from oeg_ros.core.proofs import Known, PlanResult, Status
+from oeg_ros.core.proofs import NOTHING, Proof, lower, upper
+
+CACHE = "cache"  # the ``by`` of every proof derived here
 
 
 def relaxes(m0: Model, m: Model) -> bool:
@@ -31,7 +34,8 @@ def relaxes(m0: Model, m: Model) -> bool:
 
     Actions are paired by name: a human domain may list them in another
     order than the robot's. An action of ``m`` that ``m0`` lacks (or declares
-    with other parameters) makes ``m0`` no relaxation.
+    with other parameters) makes ``m0`` no relaxation. Under negation only
+    ``m`` itself qualifies, and then only from s itself (see :class:`Bounds`).
     """
     if m0.uses_negation or m.uses_negation:
         return model_key(m0) == model_key(m)
@@ -53,39 +57,38 @@ def relaxes(m0: Model, m: Model) -> bool:
 
 
 class Bounds:
-    """Lower and upper bounds on h*(M, s) from a :class:`PlanCache`; memoises ``relaxes`` per id pair."""
+    """What a :class:`PlanCache` proves about h*(M, s); memoises ``relaxes`` per id pair."""
 
     def __init__(self, cache: PlanCache) -> None:
         self.cache = cache
         self._relax: dict[tuple[int, int], bool] = {}
 
     def of(
-        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], lower: int
-    ) -> tuple[float, Known | None]:
-        """Return (lower bound, cheapest valid plan or None); ``inf`` as the lower bound: unsolvable."""
+        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], known: Proof = NOTHING
+    ) -> Proof:
+        """Return the bounds on h*(model, state) that the cache and ``hints`` prove, with ``known`` (the caller's).
+
+        An exact answer comes back when the two sides meet (``low`` ∞: no plan).
+        """
         # With negation only M's own answers at this very state bound it (see above).
         same_state_only = model.uses_negation
         with self.cache.lock:
-            low: float = lower
+            low: float = known.low
             for k0, entries in self.cache.entries():
                 if not self._relaxes(k0, mid, model):
                     continue
                 for s0, c0 in entries:
                     if s0 == state or (s0 > state and not same_state_only):
                         if c0 is None:
-                            return math.inf, None
+                            return lower(math.inf, CACHE)
                         low = max(low, c0)
             candidates = (*map(tuple, hints), *self.cache.plans_at(state))
-        return low, self._cheapest(model, state, candidates)
-
-    @staticmethod
-    def settle(low: float, best: Known | None) -> PlanResult | None:
-        """Return the answer that a lower bound and the cheapest known plan fix, else None."""
-        if low == math.inf:
-            return PlanResult(Status.UNSOLVABLE, derived=True)
-        if best is not None and best[0] <= low:
-            return PlanResult(Status.SOLVED, best[0], best[1], derived=True)
-        return None
+        proof = known & lower(low, CACHE)
+        best = self._cheapest(model, state, candidates)
+        if best is not None:
+            proof &= upper(best[0], best[1])
+        # Derived, not proved by a call: "cache" marks it (and its exact answer) so.
+        return Proof(proof.low, proof.high, proof.plan, CACHE, model, state)
 
     def _relaxes(self, k0: int, k: int, model: Model) -> bool:
         rk = (k0, k)
@@ -96,8 +99,8 @@ class Bounds:
         return known
 
     @staticmethod
-    def _cheapest(model: Model, state: State, plans: Iterable[tuple[Step, ...]]) -> Known | None:
-        best: Known | None = None
+    def _cheapest(model: Model, state: State, plans: Iterable[tuple[Step, ...]]) -> tuple[int, tuple[Step, ...]] | None:
+        best: tuple[int, tuple[Step, ...]] | None = None
         for plan in plans:
             v = validate(model, plan, state)
             if not v.valid and v.failed_step is not None:

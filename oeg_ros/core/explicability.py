@@ -108,10 +108,10 @@ class Judge:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
         if not self.naive:
-            low_next, up_next = self.oracle.bounds(model, states[k + 1], hints=[self.plan[k + 1 :]])
-            if ga.cost + low_next > here.cost + slack:
+            nxt = self.oracle.bounds(model, states[k + 1], hints=[self.plan[k + 1 :]])
+            if ga.cost + nxt.low > here.cost + slack:
                 return False  # h*(s_k) is known now, and h*(s_k+1) is already too high
-            if slack and ga.cost + up_next <= here.cost + slack:
+            if slack and ga.cost + nxt.high <= here.cost + slack:
                 return True  # a known plan from s_k+1 keeps the regret within the robot's
         # h*(s_k) <= c(a_k) + h*(s_k+1): a plan from s_k+1 that meets this
         # bound proves a_k explicable with no planner call. Candidates: the
@@ -144,10 +144,10 @@ class Judge:
         h*(s_k)) and the relaxed model's h*(s_k+1) a lower bound: such
         candidates are rejected without a planner call.
         """
-        low_next, _ = self.oracle.bounds(model, states[k + 1])
+        low_next = self.oracle.bounds(model, states[k + 1]).low
         if low_next == math.inf:
             return True
-        _, up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower)
+        up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower).high
         return model.ground(self.plan[k]).cost + low_next > up_here + slack
 
     @staticmethod
@@ -183,7 +183,7 @@ class Judge:
             return ret.solvable and ret.plan == self.plan
         waste = 0 if self.regrets is None else self.regrets.total
         if not self.naive and waste:
-            low, _ = self.oracle.bounds(model, model.init, hints=[self.plan])
+            low = self.oracle.bounds(model, model.init, hints=[self.plan]).low
             if v.cost - low <= waste:
                 return True  # even the lower bound on h*_M(I) keeps the waste within M^R's
         if self.naive:

@@ -153,6 +153,13 @@ class Step:
 
 @dataclass(frozen=True)
 class GroundAction:
+    """One action with its arguments bound: the ground semantics every planner encoding must keep.
+
+    Validation, progression and the SAS+ grounder all read actions through
+    this class (:meth:`Model.ground`), and the lifted writers through
+    :func:`planner_actions`, so that no encoding allows more than the model.
+    """
+
     pre: frozenset[Atom]
     neg_pre: frozenset[Atom]
     add: frozenset[Atom]
@@ -161,8 +168,13 @@ class GroundAction:
 
     never: bool = False
 
+    @property
+    def possible(self) -> bool:
+        """Tell whether some state allows this action: not ``never``, and no atom needed both true and false."""
+        return not self.never and not (self.pre & self.neg_pre)
+
     def applicable(self, state: State) -> bool:
-        return not self.never and self.pre <= state and not (self.neg_pre & state)
+        return self.possible and self.pre <= state and not (self.neg_pre & state)
 
     def apply(self, state: State) -> State:
         # PDDL semantics: deletes first, then adds.
@@ -233,6 +245,18 @@ def _ground(model: Model, step: Step) -> GroundAction:
     return GroundAction(
         sub(schema.pre), sub(schema.neg_pre), sub(schema.add), sub(schema.delete), schema.cost, schema.never
     )
+
+
+def planner_actions(model: Model) -> tuple[ActionSchema, ...]:
+    """Return the action schemas as a lifted planner encoding (PDDL, unified-planning) must state them.
+
+    A ``never`` action is left out (nothing allows it), and an atom that an
+    action deletes and adds is written as added only (deletes first, then
+    adds), so that a planner's own grounding gives exactly the
+    :class:`GroundAction` of every binding: a binding that needs p and
+    (not p) is inapplicable in PDDL as here.
+    """
+    return tuple(replace(a, delete=a.delete - a.add) for a in model.actions if not a.never)
 
 
 def forced_states(model: Model, plan: Sequence[Step]) -> list[State]:

@@ -16,20 +16,22 @@ so this module never imports unified-planning.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TypeVar
 
+from oeg_ros.core import proofs
 from oeg_ros.core.bounds import Bounds
 from oeg_ros.core.cache import Key, PlanCache
 from oeg_ros.core.errors import PlannerError
 from oeg_ros.core.model import Model, State, Step
 from oeg_ros.core.parallel import Mapper, ThreadMap
-from oeg_ros.core.proofs import Backend, Known, PlanResult, Status
+from oeg_ros.core.proofs import Backend, Incumbent, PlanResult, Proof, Status
 
-__all__ = ["Backend", "Oracle", "PlanResult", "Stats", "Status"]
+__all__ = ["Backend", "Oracle", "PlanResult", "Proof", "Stats", "Status"]
+
+CALLER = "caller"  # the ``by`` of a lower bound the caller vouches for
 
 # A model on which one call took this long has dear proofs: questions that
 # need only *some* plan go to Oracle.cheaper there (explicability.Judge).
@@ -86,7 +88,7 @@ class Oracle:
         decide anything without h*.
         """
         key = (self.cache.intern(model), state)
-        best: Known | None = None
+        known = proofs.lower(lower, CALLER)
         if self.use_cache:
             with self.cache.lock:  # look up, derive and record as one step
                 hit = self.cache.exact(key)
@@ -94,15 +96,16 @@ class Oracle:
                     self.stats.cache_hits += 1
                     return hit
                 if self.use_bounds:
-                    low, best = self._bounds.of(model, key[0], state, hints, lower)
-                    derived = self._bounds.settle(low, best)
+                    known = self._bounds.of(model, key[0], state, hints, known)
+                    derived = known.answer()
                     if derived is not None:
                         self.stats.bound_hits += 1
                         self.cache.record(key, model, derived)
                         return derived
         # The cheapest plan known goes to the call: a bounded search then only
         # has to prove that nothing is cheaper.
-        return self._call(model, key, returned=False, known=best)
+        incumbent = None if known.plan is None else (int(known.high), known.plan)
+        return self._call(model, key, returned=False, incumbent=incumbent)
 
     def cheaper(
         self, model: Model, state: State, cost: int, hints: Iterable[Sequence[Step]] = (), lower: int = 0
@@ -110,12 +113,11 @@ class Oracle:
         """Tell whether some plan of ``model`` from ``state`` costs less than ``cost`` (h* < cost).
 
         Cheaper than h(): a "yes" needs only some plan, not an optimal one,
-        and a backend with ``below`` finds one with a greedy search in
-        milliseconds where proving the optimum can take minutes. A "no"
-        needs a proof either way. What is learned is kept: the plan found
-        (an upper bound for later queries), the lower bound proved, and the
-        exact answer when the plan meets ``lower`` or a known plan costs
-        exactly ``cost``.
+        and a backend with ``below`` finds one with a greedy search where
+        proving the optimum takes far longer. A "no" needs a proof either
+        way. What is learned is kept: the plan found (an upper bound for
+        later queries), the lower bound proved, and the exact answer when
+        the two meet.
         """
         run = self.backend
         if not (self.use_cache and self.use_bounds and hasattr(run, "below")):
@@ -127,32 +129,38 @@ class Oracle:
             if hit is not None:
                 self.stats.cache_hits += 1
                 return hit.cost is not None and hit.cost < cost
-            low, best = self._bounds.of(model, key[0], state, hints, lower)
-            if low >= cost:
+            known = self._bounds.of(model, key[0], state, hints, proofs.lower(lower, CALLER))
+            if known.low >= cost or known.high < cost:
                 self.stats.bound_hits += 1
-                return False
-            if best is not None and best[0] < cost:
-                self.stats.bound_hits += 1
-                return True
-        res = self._call(model, key, returned=False, below=cost)
-        if res.status is Status.SOLVED:
-            assert res.plan is not None and res.cost is not None
-            if res.cost <= low:  # the plan meets a proved lower bound: it is optimal
-                self.cache.record(key, model, PlanResult(Status.SOLVED, res.cost, res.plan))
-            else:
-                self.cache.add_plan(state, res.plan)
-            return True
-        if best is not None and best[0] == cost:
-            self.cache.record(key, model, PlanResult(Status.SOLVED, cost, best[1]))
-        else:
-            self.cache.at_least(key, cost)
-        return False
+                return known.high < cost
+        got = self._call(model, key, returned=False, below=cost).proof & known
+        if not (got.low >= cost or got.high < cost):
+            raise PlannerError(f"the planner decided neither h* < {cost} nor h* >= {cost}")
+        self._keep(key, model, got)
+        return got.high < cost
+
+    def bounds(
+        self, model: Model, state: State, hints: Iterable[Sequence[Step]] = (), lower: int = 0
+    ) -> Proof:
+        """Return what is known about h*(model, state) without a call: exact, bounds, or nothing.
+
+        Callers use it to refute explicability cheaply (see
+        :class:`oeg_ros.core.explicability.Judge`).
+        """
+        known = proofs.lower(lower, CALLER)
+        if not (self.use_cache and self.use_bounds):
+            return known
+        key = (self.cache.intern(model), state)
+        hit = self.cache.exact(key)
+        if hit is not None:
+            return hit.proof
+        return self._bounds.of(model, key[0], state, hints, known)
 
     def is_slow(self, model: Model) -> bool:
         """Tell whether a real call on ``model`` took :data:`SLOW_S` or more (its proofs are dear)."""
         return self.cache.intern(model) in self._slow
 
-    def learn(self, model: Model, state: State, res: PlanResult) -> None:
+    def record_optimal(self, model: Model, state: State, res: PlanResult) -> None:
         """Record an answer proved elsewhere (the robot planner's optimal plan), as if a call had given it.
 
         The caller vouches for it: the plan must be optimal from ``state``.
@@ -186,28 +194,20 @@ class Oracle:
         assert self.mapper is not None
         return self.mapper.map(fn, items)
 
-    def bounds(
-        self, model: Model, state: State, hints: Iterable[Sequence[Step]] = (), lower: int = 0
-    ) -> tuple[float, float]:
-        """Return (lower, upper) bounds on h*(model, state) from what is known, without a call.
-
-        ``inf`` as the lower bound means known unsolvable; as the upper bound,
-        no valid plan is known. Callers use it to refute explicability
-        cheaply (see :class:`oeg_ros.core.explicability.Judge`).
-        """
-        if not (self.use_cache and self.use_bounds):
-            return 0.0, math.inf
-        key = (self.cache.intern(model), state)
-        hit = self.cache.exact(key)
-        if hit is not None:
-            exact = math.inf if hit.cost is None else float(hit.cost)
-            return exact, exact
-        low, best = self._bounds.of(model, key[0], state, hints, lower)
-        return low, math.inf if best is None else float(best[0])
-
     # -- internals --------------------------------------------------------
+    def _keep(self, key: Key, model: Model, proof: Proof) -> None:
+        """Store what ``proof`` proves about ``key``: the exact answer, or its plan and its lower bound."""
+        exact = proof.answer()
+        if exact is not None:
+            self.cache.record(key, model, exact)
+            return
+        if proof.plan is not None:
+            self.cache.add_plan(key[1], proof.plan)
+        if proof.low > 0:
+            self.cache.at_least(key, int(proof.low))
+
     def _call(self, model: Model, key: Key, returned: bool, backend: Backend | None = None,
-              known: Known | None = None, below: int | None = None) -> PlanResult:
+              incumbent: Incumbent | None = None, below: int | None = None) -> PlanResult:
         """Make one planner call (an optimal plan, or with ``below`` any plan cheaper than it) and count it."""
         start = time.monotonic()
         budget = self.timeout
@@ -218,8 +218,8 @@ class Oracle:
         run = backend or self.backend
         if below is not None:
             res = run.below(model, key[1], budget, below)  # type: ignore[attr-defined]
-        elif known is not None and getattr(run, "bounded", False):
-            res = run(model, key[1], budget, known)  # type: ignore[call-arg]
+        elif incumbent is not None and getattr(run, "bounded", False):
+            res = run(model, key[1], budget, incumbent)  # type: ignore[call-arg]
         else:
             res = run(model, key[1], budget)
         elapsed = time.monotonic() - start

@@ -29,8 +29,9 @@ import threading
 import time
 from collections.abc import Sequence
 
-from oeg_ros.core.model import Model, State, parse_plan, validate
-from oeg_ros.core.proofs import Backend, Known, PlanResult, Status
+from oeg_ros.core import proofs
+from oeg_ros.core.model import Model, State, validate
+from oeg_ros.core.proofs import Backend, Claim, Incumbent, PlanResult, Proof, Status
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, SCOUT_S, Outcome, Search, run_portfolio, search_bin_dir
 from oeg_ros.planners.sas import TooLarge, ground, to_pddl, to_sas
 
@@ -104,62 +105,69 @@ class DirectBackend:
         scout = f"; scout {SCOUT.config} for {SCOUT_S:g} s" if self.scout else ""
         return f"portfolio {names}{scout} (up-symk search binary)"
 
-    bounded = True  # takes a known plan, and answers below() (see oeg_ros.core.proofs.Backend)
+    bounded = True  # takes an incumbent, and answers below() (see oeg_ros.core.proofs.Backend)
 
-    def __call__(self, model: Model, state: State, timeout: float, known: Known | None = None) -> PlanResult:
-        """Return an optimal plan from ``state`` (or UNSOLVABLE); ``known``: a valid plan and its cost."""
+    def __call__(self, model: Model, state: State, timeout: float, incumbent: Incumbent | None = None) -> PlanResult:
+        """Return an optimal plan from ``state`` (or UNSOLVABLE); ``incumbent``: a valid plan and its cost."""
         start = time.monotonic()
-        out = self._run(model, state, timeout, None if known is None else known[0], below=False)
+        out = self._run(model, state, timeout, None if incumbent is None else incumbent[0], below=False)
         if isinstance(out, PlanResult):
             return out
-        if out.status is Status.SOLVED:
-            plan = parse_plan(out.text, "search plan")
-            check = validate(model, plan, state)
-            if not check.valid:
-                # The encoding and the model disagree: never answer from it.
-                return self._fall_back(model, state, timeout, start)
-            return PlanResult(Status.SOLVED, check.cost, plan, message=out.why)
-        if out.status is Status.UNSOLVABLE and known is not None:
-            # Nothing cheaper than the known plan (validated by the caller), so it is optimal.
-            check = validate(model, known[1], state)
-            if check.valid and check.cost == known[0]:
-                return PlanResult(Status.SOLVED, known[0], known[1], message=f"{out.why} (bound {known[0]})")
-            return self._fall_back(model, state, timeout, start)
-        if out.status is Status.UNSOLVABLE:
-            return PlanResult(Status.UNSOLVABLE, message=out.why)
-        if out.status is Status.TIMEOUT:
+        if out.failure is Status.TIMEOUT:
             return PlanResult(Status.TIMEOUT, message=f"planner portfolio {out.why}")
-        return self._fall_back(model, state, timeout, start)
+        proof = self._checked(model, state, out)
+        message = out.why
+        if proof is not None and incumbent is not None:
+            if proof.low > incumbent[0]:
+                proof = None  # "nothing as cheap as a valid plan": the encoding and the model disagree
+            else:
+                # Validated by the caller: with "nothing cheaper" it is optimal.
+                met = proof & proofs.upper(incumbent[0], incumbent[1])
+                if met.exact and met.plan is incumbent[1] and proof.plan is None:
+                    message = f"{message} (bound {incumbent[0]})"
+                    check = validate(model, incumbent[1], state)
+                    if not (check.valid and check.cost == incumbent[0]):
+                        met = proofs.NOTHING  # the caller's plan is not what it said: no answer from it
+                proof = met
+        exact = None if proof is None else proof.answer(message)
+        return exact if exact is not None else self._fall_back(model, state, timeout, start)
 
     def below(self, model: Model, state: State, timeout: float, bound: int) -> PlanResult:
-        """Return a plan from ``state`` cheaper than ``bound`` (SOLVED, not necessarily optimal), or UNSOLVABLE.
+        """Tell whether some plan from ``state`` costs less than ``bound``: a BOUNDED (or exact) answer.
 
-        UNSOLVABLE here means "nothing costs less than ``bound``": proved by
-        a bounded optimal search, or by an optimal plan that costs
-        ``bound`` or more. The greedy scout answers most "yes" cases in
-        milliseconds; a "no" needs the proof.
+        The answer's proof either holds a plan cheaper than ``bound`` (found
+        by any search, the greedy scout's too: an upper bound only), or
+        proves that nothing costs less (a complete search given the bound,
+        or an optimal plan that costs ``bound`` or more). The scout answers
+        most "yes" cases at once; a "no" needs the proof.
         """
         start = time.monotonic()
         out = self._run(model, state, timeout, bound, below=True)
         if isinstance(out, PlanResult):
-            if out.status is Status.SOLVED and out.cost is not None and out.cost >= bound:
-                return PlanResult(Status.UNSOLVABLE, message=out.message)
             return out
-        if out.status is Status.SOLVED:
-            plan = parse_plan(out.text, "search plan")
-            check = validate(model, plan, state)
-            if check.valid and check.cost < bound:
-                return PlanResult(Status.SOLVED, check.cost, plan, message=out.why)
-            if check.valid:  # an optimal search's plan (A* takes no bound): nothing is cheaper
-                return PlanResult(Status.UNSOLVABLE, message=out.why)
-        if out.status is Status.UNSOLVABLE:
-            return PlanResult(Status.UNSOLVABLE, message=out.why)
-        if out.status is Status.TIMEOUT:
+        if out.failure is Status.TIMEOUT:
             return PlanResult(Status.TIMEOUT, message=f"planner portfolio {out.why}")
-        exact = self._fall_back(model, state, timeout, start)  # answer from an optimal plan instead
-        if exact.status is Status.SOLVED and exact.cost is not None and exact.cost >= bound:
-            return PlanResult(Status.UNSOLVABLE, message=exact.message)
-        return exact
+        proof = self._checked(model, state, out)
+        if proof is not None and (proof.high < bound or proof.low >= bound):
+            return proof.answer(out.why) or PlanResult(Status.BOUNDED, message=out.why, bounds=proof)
+        return self._fall_back(model, state, timeout, start)  # an optimal plan decides it instead
+
+    @staticmethod
+    def _checked(model: Model, state: State, out: Outcome) -> Proof | None:
+        """Return the outcome's proof about (model, state), or None when its plan is not what the search says.
+
+        The plan must be valid in the model and cost what its plan file
+        states (the cost the search optimised): otherwise the encoding and
+        the model disagree, and nothing from this run is an answer.
+        """
+        proof = out.proof
+        if out.failure is not None or proof.claim is Claim.NOTHING:
+            return None
+        if proof.plan is not None:
+            check = validate(model, proof.plan, state)
+            if not check.valid or check.cost != proof.high:
+                return None
+        return Proof(proof.low, proof.high, proof.plan, proof.by, model, state)
 
     def _run(self, model: Model, state: State, timeout: float, bound: int | None, below: bool) -> Outcome | PlanResult:
         """Run the portfolio on (model, state); a PlanResult when no search had to run (or could)."""
@@ -179,7 +187,7 @@ class DirectBackend:
         delays, stops = self._schedule(key)
         out = run_portfolio(to_sas(task), pddl, self.searches, timeout, self.bin_dir, delays, bound, stops,
                             scout=SCOUT if self.scout else None, below=below)
-        if out.status in (Status.SOLVED, Status.UNSOLVABLE) and out.winner in self._names:
+        if out.failure is None and out.winner in self._names:
             self._learn(key, out.winner, time.monotonic() - start - out.began)
         return out
 

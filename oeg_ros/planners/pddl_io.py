@@ -15,9 +15,21 @@ from pathlib import Path
 from typing import Any
 
 from oeg_ros.core.errors import ModelError, UsageError
-from oeg_ros.core.model import AT_END, AT_START, OVER_ALL, ActionSchema, Atom, Model, State, Step, durative_action
+from oeg_ros.core.model import (
+    AT_END,
+    AT_START,
+    OVER_ALL,
+    ActionSchema,
+    Atom,
+    Model,
+    State,
+    Step,
+    durative_action,
+    planner_actions,
+)
 from oeg_ros.core.oracle import PlanResult, Status
 from oeg_ros.core.pool import Pool
+from oeg_ros.core.proofs import Proof, from_search
 
 ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
 PLANNERS = tuple(ENGINES)  # the planner names every option and parameter accepts
@@ -388,15 +400,21 @@ def _keep_files_in_tempdir(engine: Any) -> None:
 def _convert(res: Any, model: Model, elapsed: float, timeout: float, engine: str) -> PlanResult:
     from unified_planning.engines import PlanGenerationResultStatus as S
 
+    # Every engine of ENGINES runs an optimal, complete search, so what its
+    # answer proves is decided as for any complete search (UP calls Fast
+    # Downward's "ended without a plan" UNSOLVABLE_INCOMPLETELY whatever the search).
+    proved: Proof | None = None
     if res.status in (S.SOLVED_SATISFICING, S.SOLVED_OPTIMALLY):
         steps = tuple(
             Step(ai.action.name.lower(), tuple(str(x.object().name).lower() for x in ai.actual_parameters))
             for ai in res.plan.actions
         )
-        cost = sum(model.action(s.action).cost for s in steps)
-        return PlanResult(Status.SOLVED, cost, steps)
-    if res.status in (S.UNSOLVABLE_PROVEN, S.UNSOLVABLE_INCOMPLETELY):
-        return PlanResult(Status.UNSOLVABLE)
+        proved = from_search(engine, True, None, steps, sum(model.action(s.action).cost for s in steps))
+    elif res.status in (S.UNSOLVABLE_PROVEN, S.UNSOLVABLE_INCOMPLETELY):
+        proved = from_search(engine, True, None)
+    answer = None if proved is None else proved.answer()
+    if answer is not None:
+        return answer
     if res.status == S.TIMEOUT:
         return PlanResult(Status.TIMEOUT, message=f"{engine} timed out after {timeout:g} s")
     logs = " ".join(" ".join(str(m.message).split()[-30:]) for m in (res.log_messages or []))[-300:]
@@ -437,9 +455,8 @@ def to_up_problem(model: Model, state: State, env: Any) -> Any:
         return em.FluentExp(fluents[atom[0]], [scope(x) for x in atom[1:]])
 
     up_actions = {}
-    for a in model.actions:
-        if a.never:
-            continue  # a durative action whose own start effects rule out its later conditions
+    # Never-applicable actions are left out, deletes that are also adds are not written (planner_actions).
+    for a in planner_actions(model):
         # A durative action goes to the planner as its instantaneous reading.
         act = InstantaneousAction(a.name, _env=env, **{p[1:]: utype(t) for p, t in a.params})
 
@@ -450,9 +467,7 @@ def to_up_problem(model: Model, state: State, env: Any) -> Any:
             act.add_precondition(ground_exp(at, scope))
         for at in sorted(a.neg_pre):
             act.add_precondition(em.Not(ground_exp(at, scope)))
-        # An atom both deleted and added ends up true (PDDL applies deletes
-        # first); writing only the add keeps every planner's semantics equal.
-        for at in sorted(a.delete - a.add):
+        for at in sorted(a.delete):
             act.add_effect(ground_exp(at, scope), False)
         for at in sorted(a.add):
             act.add_effect(ground_exp(at, scope), True)

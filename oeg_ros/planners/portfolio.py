@@ -4,9 +4,10 @@ Why a module of its own: :class:`oeg_ros.planners.engines.DirectBackend`
 decides *what* to ask (an optimal plan, or only whether something is
 cheaper than a known cost); this module runs the search binary that up-symk
 ships as processes and turns their exit codes and plan files into a
-status. Every search is optimal except the *scout*, a greedy search whose
-plans only tighten the bound that the symbolic searches get: it never
-proves anything.
+proof (:func:`oeg_ros.core.proofs.from_search` decides what each search's
+end proves). Every search of :data:`PORTFOLIO` is complete; the *scout* is
+not: a greedy search whose plans only tighten the bound that the symbolic
+searches get, and which never proves anything.
 """
 
 from __future__ import annotations
@@ -26,13 +27,20 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from oeg_ros.core.proofs import Status
+from oeg_ros.core.errors import PlanError
+from oeg_ros.core.model import parse_plan
+from oeg_ros.core.proofs import NOTHING, Proof, Status, from_search
 
 
 @dataclass(frozen=True)
 class Search:
     """One search configuration.
 
+    ``complete``: the search is optimal and explores every state below the
+    bound it takes, so its plan is optimal and its ending without one proves
+    that nothing is cheaper than that bound (no plan at all, without one).
+    Only a complete search proves; an incomplete one's plans are upper
+    bounds and its failures prove nothing.
     ``translated``: run on the translator's task, not the direct one.
     ``bounded``: the configuration with ``{}`` for an exclusive bound on the
     plan's cost. Symbolic searches stop once their lower bound reaches it;
@@ -42,30 +50,37 @@ class Search:
 
     name: str
     config: str
+    complete: bool
     translated: bool = False
     bounded: str = ""
 
+    def took(self, bound: int | None) -> int | None:
+        """Return the bound this search works under when the caller has ``bound``: None if it takes none."""
+        return bound if self.bounded else None
+
     def command(self, bound: int | None) -> str:
         """Return the --search argument, with ``bound`` (exclusive) when the search uses one."""
-        return self.bounded.format(bound) if bound is not None and self.bounded else self.config
+        took = self.took(bound)
+        return self.bounded.format(took) if took is not None else self.config
 
 
 PORTFOLIO: tuple[Search, ...] = (
-    Search("astar-lmcut-ss", "astar(lmcut(), pruning=atom_centric_stubborn_sets())"),
-    Search("sym-bd", "sym_bd()", translated=True, bounded="sym_bd(bound={})"),
-    Search("sym-fw", "sym_fw()", translated=True, bounded="sym_fw(bound={})"),
+    Search("astar-lmcut-ss", "astar(lmcut(), pruning=atom_centric_stubborn_sets())", complete=True),
+    Search("sym-bd", "sym_bd()", complete=True, translated=True, bounded="sym_bd(bound={})"),
+    Search("sym-fw", "sym_fw()", complete=True, translated=True, bounded="sym_fw(bound={})"),
 )
 # Greedy best-first search with FF finds a plan of a rover task in
 # milliseconds, often an optimal one (p08 M^H: cost 21 in 4 ms, where
 # proving 21 optimal takes 24 s): it runs while the translator does, and
 # restarts below each plan it finds for SCOUT_S, so that the symbolic
 # searches start with the tightest bound known.
-SCOUT = Search("scout-gbfs-ff", "let(h, ff(), lazy_greedy([h], preferred=[h]))",
+SCOUT = Search("scout-gbfs-ff", "let(h, ff(), lazy_greedy([h], preferred=[h]))", complete=False,
                bounded="let(h, ff(), lazy_greedy([h], preferred=[h], bound={}))")
 SCOUT_S = 1.0
-# Fast Downward's exit codes (driver/returncodes.py): the search space below
-# the bound is exhausted (for an optimal search: nothing cheaper exists).
-SEARCH_UNSOLVABLE = 12
+# Fast Downward's exit code (driver/returncodes.py, SEARCH_UNSOLVED_INCOMPLETE)
+# when a search ends without a plan: what that proves depends on the search
+# (Search.complete), not on the code.
+SEARCH_ENDED_WITHOUT_PLAN = 12
 _COST = re.compile(r"^; cost = (\d+)", re.MULTILINE)
 
 
@@ -139,17 +154,36 @@ def plan_cost(text: str) -> int | None:
 
 @dataclass(frozen=True)
 class Outcome:
-    """What a portfolio run decided: ``status``, the plan text, which search decided and when it started."""
+    """What a portfolio run proved, which search proved it and when that search started.
 
-    status: Status
-    text: str = ""
+    ``proof``'s plan is as the search wrote it, with the cost its plan file
+    states: the caller validates both against the model. ``failure`` is
+    TIMEOUT or ERROR when the run proved nothing.
+    """
+
+    proof: Proof = NOTHING
     winner: str = ""
     began: float = 0.0
     detail: str = ""  # e.g. "(bound 21)", or why nothing was decided
+    failure: Status | None = None
 
     @property
     def why(self) -> str:
         return " ".join(x for x in (self.winner, self.detail) if x)
+
+
+def _read(search: Search, took: int | None, code: int, text: str | None) -> Proof | None:
+    """Return what a search that exited with ``code`` proves (via from_search), or None: it failed."""
+    if code == 0 and text is not None:
+        cost = plan_cost(text)
+        try:
+            plan = parse_plan(text, f"plan of {search.name}")
+        except PlanError:
+            return None
+        return None if cost is None else from_search(search.name, search.complete, took, plan, cost)
+    if code == SEARCH_ENDED_WITHOUT_PLAN:
+        return from_search(search.name, search.complete, took)
+    return None
 
 
 class _Run:
@@ -159,10 +193,10 @@ class _Run:
         self.work, self.bin_dir, self.cpu_limit = work, bin_dir, cpu_limit
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self.started: dict[str, float] = {}
-        self.bounds: dict[str, int | None] = {}
+        self.took: dict[str, int | None] = {}  # the bound each search works under (None: it takes none)
 
     def start(self, s: Search, bound: int | None, at: float) -> None:
-        self.started[s.name], self.bounds[s.name] = at, bound
+        self.started[s.name], self.took[s.name] = at, s.took(bound)
         self.procs[s.name] = _start(
             [str(self.bin_dir / "downward"), "--internal-plan-file", str(self.work / f"plan.{s.name}"),
              "--search", s.command(bound)],
@@ -193,24 +227,19 @@ def run_portfolio(
 
     Direct searches read ``sas_text``. Translated ones wait for the
     translator and the h^2 preprocessor to turn ``pddl`` into a multi-valued
-    task (symbolic search needs those variables and mutexes: on rovers p09
-    bidirectional search takes 1.3 s on it and over 60 s on binary
-    variables). A search named in ``delays`` starts that many seconds late,
+    task (symbolic search needs those variables and mutexes, and is far
+    slower on binary variables; docs/bench/tuning.md). A search named in ``delays`` starts that many seconds late,
     and only if no answer came before; one named in ``stops`` is stopped
     after that many seconds once another search runs (never while it is the
     only one: a slow translation keeps it going).
 
     ``bound`` is the cost of a plan the caller knows: the bounded searches
     look only for cheaper plans, and the ``scout`` may lower the bound for
-    the searches that start after it found a plan. The outcome:
-
-    * SOLVED with a plan found by an optimal search: that plan is optimal;
-    * SOLVED with the scout's plan and ``why`` naming the bounded search
-      that proved nothing cheaper exists: the scout's plan is optimal;
-    * UNSOLVABLE: no plan at all, or, with the caller's ``bound``, nothing
-      cheaper than it;
-    * with ``below``, the first plan cheaper than ``bound`` from any search
-      (the scout's too) is SOLVED, and need not be optimal.
+    the searches that start after it found a plan. The outcome's proof is
+    the first that a complete search gives (exact, or a lower bound at the
+    bound it took, which meets the scout's plan of that cost when there is
+    one); with ``below``, also the first plan cheaper than ``bound`` from
+    any search (the scout's too), an upper bound only.
 
     The first decisive search wins and the rest are killed; the temporary
     directory goes with them.
@@ -233,9 +262,10 @@ def run_portfolio(
                       None, env),
                      ([str(bin_dir / "preprocess")], work / "fdr.sas", None)]  # writes output.sas
         translated = not chain
+        by_name = {s.name: s for s in searches}
         run = _Run(work, bin_dir, cpu_limit)
         scouts = _Run(work, bin_dir, cpu_limit)
-        scouted: dict[int, str] = {}  # bound -> the scout's plan of that cost
+        scouted: dict[int, Proof] = {}  # bound -> the upper bound of an incomplete search's plan of that cost
         step: subprocess.Popen[bytes] | None = None
         failures: list[str] = []
         if scout is not None:
@@ -248,7 +278,7 @@ def run_portfolio(
                 # finished while this process was descheduled past the budget still
                 # counts as a timeout, so a budget means the same under any load.
                 if now >= deadline:
-                    return Outcome(Status.TIMEOUT, detail=f"timed out after {timeout:g} s")
+                    return Outcome(detail=f"timed out after {timeout:g} s", failure=Status.TIMEOUT)
                 if step is None and chain:
                     cmd, stdin, env_ = chain.pop(0)
                     step = _start(cmd, stdin, tmp, cpu_limit, env_)
@@ -263,12 +293,12 @@ def run_portfolio(
                     code = scouts.procs[scout.name].poll()
                     if code is not None:
                         del scouts.procs[scout.name]
-                        text = scouts.plan(scout.name) if code == 0 else None
-                        cost = plan_cost(text) if text else None
-                        if text and cost is not None and (bound is None or cost < bound):
+                        found = _read(scout, scouts.took[scout.name], code, scouts.plan(scout.name))
+                        if found is not None and found.plan is not None and (bound is None or found.high < bound):
                             if below:
-                                return Outcome(Status.SOLVED, text, scout.name, 0.0)
-                            scouted[cost], bound = text, cost
+                                return Outcome(found, scout.name, 0.0)
+                            cost = int(found.high)
+                            scouted[cost], bound = found, cost
                             (work / f"plan.{scout.name}").unlink()
                             if now - t0 < SCOUT_S and cost > 0:
                                 scouts.start(scout, bound, now - t0)
@@ -290,20 +320,25 @@ def run_portfolio(
                     if code is None:
                         continue
                     del run.procs[name]
-                    text = run.plan(name) if code == 0 else None
-                    if text is not None:
-                        return Outcome(Status.SOLVED, text, name, run.started[name])
-                    if code == SEARCH_UNSOLVABLE:
-                        used = run.bounds[name]
-                        if used is not None and used in scouted and not below:
-                            return Outcome(Status.SOLVED, scouted[used], name, run.started[name], f"(bound {used})")
-                        return Outcome(Status.UNSOLVABLE, winner=name, began=run.started[name])
-                    failures.append(f"{name} exit {code}")
+                    took = run.took[name]
+                    proof = _read(by_name[name], took, code, run.plan(name) if code == 0 else None)
+                    if proof is None:
+                        failures.append(f"{name} exit {code}")
+                        continue
+                    if not by_name[name].complete:  # its plan is an upper bound, nothing more
+                        if proof.plan is not None and below and bound is not None and proof.high < bound:
+                            return Outcome(proof, name, run.started[name])
+                        failures.append(f"{name} proved nothing")
+                        continue
+                    if took is not None and took in scouted and proof.plan is None and not below:
+                        # Nothing cheaper than the scout's plan: it is optimal.
+                        return Outcome(proof & scouted[took], name, run.started[name], f"(bound {took})")
+                    return Outcome(proof, name, run.started[name])
                 if not (run.procs or pending):
                     break
                 time.sleep(pause)
                 pause = min(pause * 2, 0.02)
-            return Outcome(Status.ERROR, detail="; ".join(failures))
+            return Outcome(detail="; ".join(failures), failure=Status.ERROR)
         finally:
             run.kill_all()
             scouts.kill_all()

@@ -21,7 +21,7 @@ from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from oeg_ros.core.model import ActionSchema, Atom, Model, State, Step
+from oeg_ros.core.model import ActionSchema, Atom, Model, State, Step, planner_actions
 
 
 class TooLarge(Exception):
@@ -117,23 +117,26 @@ def ground(model: Model, state: State, limit: int = 200_000) -> Task:
     for at in state:
         index[at[0]].add(at)
     ops: dict[Step, Operator] = {}
+    impossible: set[Step] = set()
     changed = True
     # Relaxed reachability: negative preconditions and deletes are ignored,
     # so every operator of a reachable state is found (a superset is fine).
     while changed:
         changed = False
         for schema in model.actions:
+            if schema.never:
+                continue  # nothing allows it (GroundAction.possible)
             for binding in list(_bindings(schema, index, objects, limit)):
                 step = Step(schema.name, tuple(binding[p] for p, _ in schema.params))
-                if step in ops:
+                if step in ops or step in impossible:
                     continue
-
-                def sub(atoms: frozenset[Atom], b: dict[str, str] = binding) -> frozenset[Atom]:
-                    return frozenset((at[0], *(b.get(x, x) for x in at[1:])) for at in atoms)
-
-                add = sub(schema.add)
-                ops[step] = Operator(step, sub(schema.pre), sub(schema.neg_pre), add, sub(schema.delete) - add,
-                                     schema.cost)
+                # The model's own ground semantics, so that the task allows no more than the model.
+                ga = model.ground(step)
+                if not ga.possible:
+                    impossible.add(step)  # needs an atom both true and false
+                    continue
+                add = ga.add
+                ops[step] = Operator(step, ga.pre, ga.neg_pre, add, ga.delete - add, ga.cost)
                 for at in add - reached:
                     reached.add(at)
                     index[at[0]].add(at)
@@ -206,6 +209,8 @@ def to_sas(task: Task) -> str:
     out += [f"{var[at]} 0" for at in sorted(task.goal)]
     out += ["end_goal", str(len(task.operators))]
     for op in task.operators:
+        # ground() keeps no operator that needs an atom both true and false, so no value is overwritten here.
+        assert not op.pre & op.neg_pre, op.step.text()
         cond = {var[at]: 0 for at in op.pre} | {var[at]: 1 for at in op.neg_pre}
         eff = {var[at]: 0 for at in op.add} | {var[at]: 1 for at in op.delete}
         prevail = sorted((v, x) for v, x in cond.items() if v not in eff)
@@ -234,10 +239,9 @@ def to_pddl(model: Model, state: State) -> tuple[str, str]:
            f"(:predicates {preds})"]
     if model.has_costs:
         dom.append("(:functions (total-cost) - number)")
-    for a in model.actions:
+    for a in planner_actions(model):
         pre = [lit(at) for at in sorted(a.pre)] + [f"(not {lit(at)})" for at in sorted(a.neg_pre)]
-        # PDDL applies deletes first, so an atom deleted and added stays true: write the add only.
-        eff = [f"(not {lit(at)})" for at in sorted(a.delete - a.add)] + [lit(at) for at in sorted(a.add)]
+        eff = [f"(not {lit(at)})" for at in sorted(a.delete)] + [lit(at) for at in sorted(a.add)]
         if model.has_costs:
             eff.append(f"(increase (total-cost) {a.cost})")
         params = " ".join(f"{p} - {t}" for p, t in a.params)

@@ -108,7 +108,7 @@ def run_strategy(
     # The robot's planner proved this plan optimal (robot_call, timed apart
     # as robot_s): a strategy starts from that, as the explainer node starts
     # from the plan its executor sends, and does not prove it again.
-    oracle.learn(robot, robot.init, PlanResult(Status.SOLVED, cost, plan))
+    oracle.record_optimal(robot, robot.init, PlanResult(Status.SOLVED, cost, plan))
     start = time.monotonic()
     oracle.deadline = start + timeout
     cpu0 = cpu_seconds()
