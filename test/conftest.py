@@ -368,13 +368,13 @@ class RecordingBackend:
         self.queries: list[tuple[str, object, object, State]] = [] if log is None else log
         # Pass the direct path's extras through, so that what the oracle does
         # with them (a known plan as the bound, "anything cheaper?") is what runs here too.
-        self.bounded = getattr(inner, "bounded", False)
+        self.takes_incumbent = getattr(inner, "takes_incumbent", False)
         if hasattr(inner, "below"):
             self.below = self._below
 
     def __call__(self, model: Model, state: State, timeout: float, known: Any = None) -> PlanResult:
         self.queries.append((self.tag, model.actions, model.goal, state))
-        if known is not None and self.bounded:
+        if known is not None and self.takes_incumbent:
             return self.inner(model, state, timeout, known)  # type: ignore[no-any-return]
         return self.inner(model, state, timeout)  # type: ignore[no-any-return]
 
@@ -562,10 +562,10 @@ def check_up_front(robot: Model, human: Model, plan: Sequence[Step], parts: Part
 
     def good(sub: frozenset[Change]) -> bool:
         if strategy == "mce":
-            return judge.plan_optimal(apply_changes(human, sub))
-        return all(judge.plan_optimal(apply_changes(human, sub | x)) for x in subsets(d - sub))
+            return judge.plan_within_regret(apply_changes(human, sub))
+        return all(judge.plan_within_regret(apply_changes(human, sub | x)) for x in subsets(d - sub))
 
-    assert judge.plan_optimal(apply_changes(human, e)), f"π* is not optimal in M^H + {strategy}"
+    assert judge.plan_within_regret(apply_changes(human, e)), f"π* is not optimal in M^H + {strategy}"
     if brute:
         assert good(e), f"{strategy} answer fails its own definition"
         for s_ in subsets(d, len(e) - 1):

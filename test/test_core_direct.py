@@ -34,7 +34,7 @@ from oeg_ros.core.proofs import Claim
 from oeg_ros.planners.engines import DirectBackend
 from oeg_ros.planners.pddl_io import UPBackend
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, Search, run_portfolio, search_bin_dir
-from oeg_ros.planners.sas import ground, to_pddl, to_sas
+from oeg_ros.planners.sas import ground_task, to_pddl, to_sas
 
 BIN = search_bin_dir()
 
@@ -94,7 +94,7 @@ def test_direct_and_unified_planning_agree_on_rover_problems(rovers: Path) -> No
     assert direct.fallbacks == 0
 
 
-@pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded], ids=lambda s: s.name)
+@pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded_config], ids=lambda s: s.name)
 def test_a_bounded_search_returns_the_known_plan_when_nothing_is_cheaper(scenario: Any, search: Search) -> None:
     direct = DirectBackend(_never, searches=(search,), scout=False)
     checked = 0
@@ -111,7 +111,7 @@ def test_a_bounded_search_returns_the_known_plan_when_nothing_is_cheaper(scenari
     assert checked >= 5
 
 
-@pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded], ids=lambda s: s.name)
+@pytest.mark.parametrize("search", [s for s in PORTFOLIO if s.bounded_config], ids=lambda s: s.name)
 def test_a_bounded_search_finds_the_optimum_below_a_dearer_known_plan(scenario: Any, search: Search) -> None:
     # The robot's plan in the human's model is a valid plan there, and often
     # a dearer one: exactly the upper bound the oracle hands to a call.
@@ -144,7 +144,7 @@ def test_the_bound_goes_to_symbolic_searches_only() -> None:
 def test_relaxed_unreachable_goal_is_unsolvable_without_a_search(scenario: Any) -> None:
     pair = scenario("unsolvable")
     model = pair.human if not reference_backend(pair.human, pair.human.init).solvable else pair.robot
-    task = ground(model, model.init)
+    task = ground_task(model, model.init)
     assert reference_backend(model, model.init).status is Status.UNSOLVABLE
     assert task.unsolvable or DirectBackend(_never)(model, model.init, 60).status is Status.UNSOLVABLE
 
@@ -230,7 +230,7 @@ def test_first_proof_wins_and_the_slower_searches_are_stopped(tmp_path: Path, mo
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     assert BIN is not None
-    task = ground(model, model.init)
+    task = ground_task(model, model.init)
     # A* answers in milliseconds, while the symbolic searches still wait
     # for the translator (a Python process): those are the ones stopped.
     out = run_portfolio(to_sas(task), to_pddl(model, model.init), PORTFOLIO, 60, BIN)
@@ -264,7 +264,7 @@ def test_a_failing_search_does_not_stop_the_others_and_all_failing_falls_back() 
 def test_duplicate_transitions_are_merged_and_irrelevant_facts_dropped(rovers: Path) -> None:
     _, human = api.load_pair(rovers / "oeg-robot-domain.pddl", rovers / "oeg-p01.pddl",
                              rovers / "human-domain-H.pddl", rovers / "oeg-p01.pddl")
-    task = ground(human, human.init)
+    task = ground_task(human, human.init)
     drops = [op for op in task.operators if op.step.action == "drop"]
     stores = {o for o, t in human.objects if t == "store"}
     # The human's drop names a rover it does not use: one transition per store.
@@ -327,7 +327,7 @@ def test_a_search_with_a_stop_time_gives_its_core_to_the_others_but_never_stops_
 
     assert BIN is not None
     model = counter_model(24)  # hard for every search: nothing answers within these budgets
-    task = ground(model, model.init)
+    task = ground_task(model, model.init)
     scratch = tmp_path / "tmp"
     scratch.mkdir()
     # Both read the direct task: no translator wait.
@@ -416,7 +416,7 @@ def contradiction_model() -> Model:
 def test_the_direct_encodings_allow_no_action_the_model_forbids(make: Any) -> None:
     model = make()
     assert reference_backend(model, model.init).status is Status.UNSOLVABLE
-    task = ground(model, model.init)
+    task = ground_task(model, model.init)
     assert all(model.ground(op.step).possible for op in task.operators)
     # Every search, on the SAS+ task or on the PDDL the translator reads, proves it without the fallback.
     for search in PORTFOLIO:

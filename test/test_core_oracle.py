@@ -195,7 +195,7 @@ def test_timeout_message_names_the_budget_the_call_had_not_the_configured_timeou
 class BoundedBackend:
     """A backend that takes the cheapest known plan (as the direct portfolio does) and records it."""
 
-    bounded = True
+    takes_incumbent = True
 
     def __init__(self) -> None:
         self.known: list[object] = []

@@ -177,7 +177,7 @@ def test_bounds_and_shortcuts_never_change_an_answer(scenario: Any, name: str) -
         for k in range(len(plan) + 1):
             want = explicable_by_definition(m, plan, k)
             assert jb.explicable(m, k) == jp.explicable(m, k) == want, (name, sorted(c.key for c in sub), k)
-        assert jb.plan_optimal(m) == jp.plan_optimal(m)
+        assert jb.plan_within_regret(m) == jp.plan_within_regret(m)
         for s in forced_states(m, plan):
             got, want = bounded.h(m, s), reference_backend(m, s)
             assert got.status == want.status and got.cost == want.cost

@@ -15,11 +15,12 @@ from pathlib import Path
 import pytest
 from conftest import reference_backend
 
+from oeg_ros.core.errors import PlannerError
 from oeg_ros.core.model import ActionSchema, Model, State, Step
-from oeg_ros.core.proofs import NOTHING, Claim, PlanResult, Proof, Status, from_search, lower, upper
+from oeg_ros.core.proofs import NOTHING, Claim, PlanResult, Proof, Status, after_step, from_search, lower, upper
 from oeg_ros.planners.engines import DirectBackend
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, Search, run_portfolio, search_bin_dir
-from oeg_ros.planners.sas import ground, to_sas
+from oeg_ros.planners.sas import ground_task, to_sas
 
 BIN = search_bin_dir()
 needs_bin = pytest.mark.skipif(BIN is None, reason="up-symk's search binary is not installed")
@@ -73,8 +74,14 @@ def test_proofs_meet_into_an_exact_answer_and_refuse_a_contradiction() -> None:
     assert (lower(1, "sym") & upper(2, PLAN)).claim is Claim.BOUNDS
     assert lower(math.inf, "astar").answer() == PlanResult(Status.UNSOLVABLE)
     assert NOTHING.answer() is None and NOTHING.claim is Claim.NOTHING
-    with pytest.raises(ValueError, match="contradictory"):
+    with pytest.raises(PlannerError, match="contradictory"):
         Proof(low=3, high=2, plan=PLAN)
+
+
+def test_a_step_from_a_known_state_bounds_the_next_state_from_below_only() -> None:
+    # h*(s) <= c(a) + h*(a(s)): an exact 5 before a step of cost 2 proves at least 3 after it.
+    assert after_step(Proof(5, 5, PLAN[:1] * 5, "sym"), 2) == lower(3, "sym")
+    assert after_step(lower(2, "sym"), 2) is NOTHING
 
 
 @needs_bin
@@ -82,7 +89,7 @@ def test_an_incomplete_search_that_ends_without_a_plan_proves_nothing() -> None:
     model = trap()
     assert reference_backend(model, model.init).cost == 2
     assert BIN is not None
-    out = run_portfolio(to_sas(ground(model, model.init)), None, (EHC,), 60, BIN)
+    out = run_portfolio(to_sas(ground_task(model, model.init)), None, (EHC,), 60, BIN)
     assert out.proof.claim is Claim.NOTHING, "exit 12 of a greedy search is no proof of unsolvability"
     fallback = Fallback()
     res = DirectBackend(fallback, searches=(EHC,), scout=False)(model, model.init, 60)
@@ -114,9 +121,9 @@ def test_a_search_that_takes_no_bound_proves_no_bound_when_it_ends(fake_bin: Pat
     # The scout finds a plan of cost 2 below the caller's 6; A* (which takes no bound) then ends
     # without a plan. That says "no plan at all" (which contradicts the scout), never "nothing below 2 or 6".
     astar = Search("astar", "exit12", complete=True)
-    scout = Search("scout", "plan|2|a3,a2", complete=False, bounded="plan|2|a3,a2")
+    scout = Search("scout", "plan|2|a3,a2", complete=False, bounded_config="plan|2|a3,a2")
     model = trap()
-    out = run_portfolio(to_sas(ground(model, model.init)), None, (astar,), 30, fake_bin, bound=6, scout=scout)
+    out = run_portfolio(to_sas(ground_task(model, model.init)), None, (astar,), 30, fake_bin, bound=6, scout=scout)
     assert (out.proof.low, out.proof.by) == (math.inf, "astar")
     direct = DirectBackend(Fallback(), searches=(astar,), scout=False)
     direct.bin_dir = fake_bin

@@ -102,8 +102,8 @@ def test_whole_plan_test_is_today_s_when_the_plan_is_optimal_even_with_cost_diff
     plan = reference_backend(pair.robot, pair.robot.init).plan
     assert plan is not None and [s.text() for s in plan] == ["(walk)"]
     judge = Judge(checking_oracle(), plan, robot=pair.robot)
-    assert not judge.plan_optimal(pair.human)
-    assert judge.plan_optimal(pair.robot)
+    assert not judge.plan_within_regret(pair.human)
+    assert judge.plan_within_regret(pair.robot)
     # So mce still explains something, as it did before regrets existed.
     assert Reconciler(pair.robot, pair.human, plan, checking_oracle()).mce()
 

@@ -64,16 +64,16 @@ class Bounds:
         self._relax: dict[tuple[int, int], bool] = {}
 
     def of(
-        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], known: Proof = NOTHING
+        self, model: Model, mid: int, state: State, hints: Iterable[Sequence[Step]], given: Proof = NOTHING
     ) -> Proof:
-        """Return the bounds on h*(model, state) that the cache and ``hints`` prove, with ``known`` (the caller's).
+        """Return the bounds on h*(model, state) that the cache and ``hints`` prove, with ``given`` (the caller's).
 
         An exact answer comes back when the two sides meet (``low`` ∞: no plan).
         """
         # With negation only M's own answers at this very state bound it (see above).
         same_state_only = model.uses_negation
         with self.cache.lock:
-            low: float = known.low
+            low: float = given.low
             for k0, entries in self.cache.entries():
                 if not self._relaxes(k0, mid, model):
                     continue
@@ -83,7 +83,7 @@ class Bounds:
                             return lower(math.inf, CACHE)
                         low = max(low, c0)
             candidates = (*map(tuple, hints), *self.cache.plans_at(state))
-        proof = known & lower(low, CACHE)
+        proof = given & lower(low, CACHE)
         best = self._cheapest(model, state, candidates)
         if best is not None:
             proof &= upper(best[0], best[1])
@@ -92,11 +92,11 @@ class Bounds:
 
     def _relaxes(self, k0: int, k: int, model: Model) -> bool:
         rk = (k0, k)
-        known = self._relax.get(rk)
-        if known is None:
+        ok = self._relax.get(rk)
+        if ok is None:
             # relaxes() itself admits, under negation, only the model itself.
-            known = self._relax[rk] = relaxes(self.cache.model(k0), model)
-        return known
+            ok = self._relax[rk] = relaxes(self.cache.model(k0), model)
+        return ok
 
     @staticmethod
     def _cheapest(model: Model, state: State, plans: Iterable[tuple[Step, ...]]) -> tuple[int, tuple[Step, ...]] | None:

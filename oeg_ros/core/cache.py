@@ -1,7 +1,7 @@
 """Every h*(M, s) known so far, keyed by an interned model id and the state.
 
-Why a cache of its own: one planner call costs 0.3-1 s of process start
-before any search, and the strategies ask the same (model, state) many times
+Why a cache of its own: one planner call pays for a process start before
+any search, and the strategies ask the same (model, state) many times
 (every candidate explanation re-judges the same steps). Why interning: the
 key of a model, its (actions, goal), is a large tuple that is expensive to
 hash; it is hashed once per query to find a small integer id, and the id is

@@ -21,6 +21,7 @@ from enum import Enum
 from oeg_ros.core.errors import ModelError, PlanError
 from oeg_ros.core.model import GroundAction, Model, State, Step, forced_states, validate
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.proofs import after_step
 
 
 class Mode(str, Enum):
@@ -124,7 +125,7 @@ class Judge:
         if not self.naive and self.oracle.is_slow(model):
             # Only "is some plan from s_k+1 cheap enough?" matters here, not
             # h*(s_k+1) itself: a "yes" needs any such plan, which a greedy
-            # search finds in milliseconds where the optimum took seconds to
+            # search finds at once where the optimum took long to
             # prove on this model. (Where proofs are cheap, an optimal plan
             # serves the next steps better: it often starts with them.)
             return self.oracle.cheaper(model, states[k + 1], here.cost + slack - ga.cost + 1, hints=hints,
@@ -162,11 +163,12 @@ class Judge:
             return 0
         prev = self.oracle.peek(model, states[k - 1])
         ga = model.ground(self.plan[k - 1])
-        if prev is None or prev.cost is None or not ga.applicable(states[k - 1]):
+        if prev is None or not ga.applicable(states[k - 1]):
             return 0
-        return max(0, prev.cost - ga.cost)
+        low = after_step(prev.proof, ga.cost).low
+        return 0 if low == math.inf else int(low)
 
-    def plan_optimal(self, model: Model) -> bool:
+    def plan_within_regret(self, model: Model) -> bool:
         """Tell whether the robot plan is valid and optimal in ``model`` (mode-aware).
 
         For a plan that is not optimal in M^R: whether it is valid in
@@ -190,7 +192,7 @@ class Judge:
             best = self.oracle.h(model, model.init, hints=[self.plan])
             return best.solvable and best.cost is not None and v.cost - best.cost <= waste
         # Optimal enough unless some plan costs less than cost(π) - waste: a
-        # greedy search refutes most candidates in milliseconds.
+        # greedy search refutes most candidates at once.
         return not self.oracle.cheaper(model, model.init, v.cost - waste, hints=[self.plan])
 
 

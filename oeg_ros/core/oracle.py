@@ -1,6 +1,6 @@
 """Optimal cost-to-goal h*(M, s) for the strategies: cache first, then bounds, then the planner.
 
-Each planner call costs 0.3-1 s of process start before any search, so the
+Each planner call pays for a process start before any search, so the
 oracle answers from what it already knows whenever it soundly can, and
 counts every call it does make. It composes three parts, each in its own
 module: the answers known so far with model interning
@@ -35,6 +35,8 @@ CALLER = "caller"  # the ``by`` of a lower bound the caller vouches for
 
 # A model on which one call took this long has dear proofs: questions that
 # need only *some* plan go to Oracle.cheaper there (explicability.Judge).
+# Lower sends cheap models down the greedy path too, whose plans help later
+# steps less than optimal ones; higher proves optima where a plan would do.
 SLOW_S = 2.0
 T = TypeVar("T")
 R = TypeVar("R")
@@ -88,7 +90,7 @@ class Oracle:
         decide anything without h*.
         """
         key = (self.cache.intern(model), state)
-        known = proofs.lower(lower, CALLER)
+        proved = proofs.lower(lower, CALLER)
         if self.use_cache:
             with self.cache.lock:  # look up, derive and record as one step
                 hit = self.cache.exact(key)
@@ -96,15 +98,15 @@ class Oracle:
                     self.stats.cache_hits += 1
                     return hit
                 if self.use_bounds:
-                    known = self._bounds.of(model, key[0], state, hints, known)
-                    derived = known.answer()
+                    proved = self._bounds.of(model, key[0], state, hints, proved)
+                    derived = proved.answer()
                     if derived is not None:
                         self.stats.bound_hits += 1
                         self.cache.record(key, model, derived)
                         return derived
         # The cheapest plan known goes to the call: a bounded search then only
         # has to prove that nothing is cheaper.
-        incumbent = None if known.plan is None else (int(known.high), known.plan)
+        incumbent = None if proved.plan is None else (int(proved.high), proved.plan)
         return self._call(model, key, returned=False, incumbent=incumbent)
 
     def cheaper(
@@ -129,11 +131,11 @@ class Oracle:
             if hit is not None:
                 self.stats.cache_hits += 1
                 return hit.cost is not None and hit.cost < cost
-            known = self._bounds.of(model, key[0], state, hints, proofs.lower(lower, CALLER))
-            if known.low >= cost or known.high < cost:
+            proved = self._bounds.of(model, key[0], state, hints, proofs.lower(lower, CALLER))
+            if proved.low >= cost or proved.high < cost:
                 self.stats.bound_hits += 1
-                return known.high < cost
-        got = self._call(model, key, returned=False, below=cost).proof & known
+                return proved.high < cost
+        got = self._call(model, key, returned=False, below=cost).proof & proved
         if not (got.low >= cost or got.high < cost):
             raise PlannerError(f"the planner decided neither h* < {cost} nor h* >= {cost}")
         self._keep(key, model, got)
@@ -147,14 +149,14 @@ class Oracle:
         Callers use it to refute explicability cheaply (see
         :class:`oeg_ros.core.explicability.Judge`).
         """
-        known = proofs.lower(lower, CALLER)
+        proved = proofs.lower(lower, CALLER)
         if not (self.use_cache and self.use_bounds):
-            return known
+            return proved
         key = (self.cache.intern(model), state)
         hit = self.cache.exact(key)
         if hit is not None:
             return hit.proof
-        return self._bounds.of(model, key[0], state, hints, known)
+        return self._bounds.of(model, key[0], state, hints, proved)
 
     def is_slow(self, model: Model) -> bool:
         """Tell whether a real call on ``model`` took :data:`SLOW_S` or more (its proofs are dear)."""
@@ -218,7 +220,7 @@ class Oracle:
         run = backend or self.backend
         if below is not None:
             res = run.below(model, key[1], budget, below)  # type: ignore[attr-defined]
-        elif incumbent is not None and getattr(run, "bounded", False):
+        elif incumbent is not None and getattr(run, "takes_incumbent", False):
             res = run(model, key[1], budget, incumbent)  # type: ignore[call-arg]
         else:
             res = run(model, key[1], budget)

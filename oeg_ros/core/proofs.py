@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Protocol
 
+from oeg_ros.core.errors import PlannerError
 from oeg_ros.core.model import Model, State, Step
 
 
@@ -63,7 +64,8 @@ class Proof:
 
     def __post_init__(self) -> None:
         if self.low > self.high:
-            raise ValueError(f"contradictory proof: h* >= {self.low} and h* <= {self.high}")
+            # Two sound proofs never disagree: the planner and the model (or a bound) do.
+            raise PlannerError(f"contradictory proofs about h*: at least {self.low} and at most {self.high}")
         if (self.plan is not None) != (self.high < math.inf):
             raise ValueError("a finite upper bound needs its plan, and only it has one")
 
@@ -106,6 +108,14 @@ def upper(cost: int, plan: tuple[Step, ...], by: str = "") -> Proof:
 def lower(cost: float, by: str) -> Proof:
     """Nothing cheaper than ``cost`` (∞: no plan at all)."""
     return Proof(low=cost, by=by)
+
+
+def after_step(before: Proof, cost: int) -> Proof:
+    """Return what ``before`` (about s) proves about s' = a(s), for an action a applicable in s costing ``cost``.
+
+    h*(s) <= c(a) + h*(s'), so h*(s') >= h*(s) - c(a): a lower bound only.
+    """
+    return lower(max(0.0, before.low - cost), before.by) if before.low > cost else NOTHING
 
 
 def from_search(by: str, complete: bool, bound: int | None, plan: tuple[Step, ...] | None = None,
@@ -158,13 +168,13 @@ class PlanResult:
 
 
 Incumbent = tuple[int, tuple[Step, ...]]
-"""The cheapest plan known to be valid from the queried state, with its cost: what a bounded backend takes."""
+"""The cheapest plan known to be valid from the queried state, with its cost (given to ``takes_incumbent`` backends)."""
 
 
 class Backend(Protocol):
     """A planner: (model, start state, seconds it may take) -> its answer.
 
-    A backend whose ``bounded`` attribute is true also takes an
+    A backend whose ``takes_incumbent`` attribute is true also takes an
     :data:`Incumbent`, a plan known to be valid from the state: it then only has to look
     for something cheaper, and answers with that plan itself when it proves
     there is nothing cheaper (a symbolic search then skips its last and

@@ -133,7 +133,7 @@ class Reconciler:
         )
 
     def _good(self, changes: Changes) -> bool:
-        return self.judge.plan_optimal(self.model(changes))
+        return self.judge.plan_within_regret(self.model(changes))
 
     # -- online --------------------------------------------------------------
     def online(

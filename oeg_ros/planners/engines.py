@@ -1,22 +1,22 @@
 """Optimal planner calls without unified-planning: a SAS+ task on stdin, a portfolio of searches.
 
-Why: a call through UP pays 0.3-1 s before any search (PDDL writing, the
-driver's start, the Python translator), and most of the oracle's calls are
-on states along one plan in one model. Here the model is ground in Python
+Why: a call through UP pays for PDDL writing, the driver's start and the
+Python translator before any search, and most of the oracle's calls are on
+states along one plan in one model. Here the model is ground in Python
 (:mod:`oeg_ros.planners.sas`) and handed to the search binary that up-symk
 ships; SymK's binary also contains Fast Downward's A* and heuristics.
 
-Which search proves h* fastest depends on the model (issue 8, rovers p09):
-on M^R bidirectional symbolic search takes 1.7 s while forward symbolic
-search and A* are slower; on M^H + "take_image needs (calibrated ?i ?r)"
-bidirectional search gives no answer in 150 s while forward symbolic search
-and A*/LM-cut with stubborn-set pruning take ~65 s; on small tasks A*/LM-cut
-answers in milliseconds while a symbolic search spends ~0.2 s allocating its
-BDD tables. So every call runs :data:`PORTFOLIO`, two searches at a time on
+Which search proves h* fastest depends on the model: bidirectional
+symbolic search on some, forward symbolic search or A*/LM-cut where it
+stalls, and A*/LM-cut on small tasks, where a symbolic search spends longer
+allocating its BDD tables than A* needs (figures: docs/bench/tuning.md).
+So every call runs :data:`PORTFOLIO`, two searches at a time on
 a 2-core machine (A* hands its core to forward search after
 :data:`HANDOVER_S`), each search in its own process group; the first proof
-wins and the others are killed. Every configuration is optimal, so whichever
-wins, the cost is h*. A plan the caller already knows becomes the symbolic
+wins and the others are killed. Every configuration is complete
+(:attr:`oeg_ros.planners.portfolio.Search.complete`), so whichever wins, what
+it proves holds; a plan counts only when it is valid in the model and costs
+what the search says. A plan the caller already knows becomes the symbolic
 searches' bound: they then only have to prove that nothing is cheaper; a
 greedy scout (:data:`oeg_ros.planners.portfolio.SCOUT`) tightens that bound
 while the translator runs. The processes themselves are run by
@@ -33,19 +33,19 @@ from oeg_ros.core import proofs
 from oeg_ros.core.model import Model, State, validate
 from oeg_ros.core.proofs import Backend, Claim, Incumbent, PlanResult, Proof, Status
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, SCOUT_S, Outcome, Search, run_portfolio, search_bin_dir
-from oeg_ros.planners.sas import TooLarge, ground, to_pddl, to_sas
+from oeg_ros.planners.sas import TooLarge, ground_task, to_pddl, to_sas
 
-# A*/LM-cut wins the small calls, in milliseconds; forward symbolic search
-# wins only where bidirectional search stalls (the hard human models: rovers
-# p09 M^H + calibrated, 64 s, where A* takes about as long). A third search
-# would take a third of each core of a 2-core machine from the other two
-# (p08 M^H: bidirectional 24 s alone, 36 s beside two others), so after
-# this many seconds A* hands its core over to forward search.
+# A*/LM-cut wins the small calls at once; forward symbolic search wins only
+# where bidirectional search stalls. A third search would take a third of
+# each core of a 2-core machine from the other two, so after HANDOVER_S A*
+# hands its core over to forward search. Shorter loses calls A* would have
+# won; longer starves the hard calls (the figures: docs/bench/tuning.md).
 HANDOVER_S = 2.0
 DEFAULT_DELAYS = {"sym-fw": HANDOVER_S}
 DEFAULT_STOPS = {"astar-lmcut-ss": HANDOVER_S}
 # After a call on a model took longer than this, the search that won it
-# starts alone on that model's next calls (see DirectBackend._schedule).
+# starts alone on that model's next calls (see DirectBackend._schedule):
+# lower lets one noisy call fix a schedule, higher keeps hard models sharing cores.
 LEARN_AFTER_S = 5.0
 MAX_LEARNED = 4096
 
@@ -105,7 +105,7 @@ class DirectBackend:
         scout = f"; scout {SCOUT.config} for {SCOUT_S:g} s" if self.scout else ""
         return f"portfolio {names}{scout} (up-symk search binary)"
 
-    bounded = True  # takes an incumbent, and answers below() (see oeg_ros.core.proofs.Backend)
+    takes_incumbent = True  # takes an incumbent, and answers below() (see oeg_ros.core.proofs.Backend)
 
     def __call__(self, model: Model, state: State, timeout: float, incumbent: Incumbent | None = None) -> PlanResult:
         """Return an optimal plan from ``state`` (or UNSOLVABLE); ``incumbent``: a valid plan and its cost."""
@@ -177,7 +177,7 @@ class DirectBackend:
         if self.bin_dir is None:
             return self._fall_back(model, state, timeout, start)
         try:
-            task = ground(model, state, self.limit)
+            task = ground_task(model, state, self.limit)
         except TooLarge:
             return self._fall_back(model, state, timeout, start)
         if task.unsolvable:

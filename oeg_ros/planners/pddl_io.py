@@ -35,15 +35,16 @@ ENGINES = {"symk": "symk-opt", "fd": "fast-downward-opt"}
 PLANNERS = tuple(ENGINES)  # the planner names every option and parameter accepts
 # SymK's default bidirectional search picks directions by measured time, so
 # among optimal plans it returns a different one from run to run. Forward
-# search is deterministic but much slower on hard tasks (rovers p08: over
-# 300 s against 38 s), so it gets a budget and bidirectional search takes over
-# when it runs out. A*/LM-cut (fd) is deterministic already.
+# search is deterministic but much slower on hard tasks, so it gets a budget
+# and bidirectional search takes over when it runs out: a longer budget keeps
+# plans reproducible on harder tasks, a shorter one answers sooner
+# (docs/bench/tuning.md). A*/LM-cut (fd) is deterministic already.
 DETERMINISTIC = {"symk": {"symk_search_config": "sym_fw()"}, "fd": {}}
 DETERMINISTIC_BUDGET_S = 20.0
 
 
 def _up() -> Any:
-    # Imported lazily: loading unified-planning costs ~0.5 s, and the
+    # Imported lazily: loading unified-planning is slow, and the
     # message-only paths of the nodes never need it.
     import unified_planning.shortcuts as shortcuts
 

@@ -42,7 +42,7 @@ class Search:
     Only a complete search proves; an incomplete one's plans are upper
     bounds and its failures prove nothing.
     ``translated``: run on the translator's task, not the direct one.
-    ``bounded``: the configuration with ``{}`` for an exclusive bound on the
+    ``bounded_config``: the configuration with ``{}`` for an exclusive bound on the
     plan's cost. Symbolic searches stop once their lower bound reaches it;
     Fast Downward's A* bounds g only, so a bound there would make it exhaust
     every state below it, and it gets none.
@@ -52,30 +52,30 @@ class Search:
     config: str
     complete: bool
     translated: bool = False
-    bounded: str = ""
+    bounded_config: str = ""
 
     def took(self, bound: int | None) -> int | None:
         """Return the bound this search works under when the caller has ``bound``: None if it takes none."""
-        return bound if self.bounded else None
+        return bound if self.bounded_config else None
 
     def command(self, bound: int | None) -> str:
         """Return the --search argument, with ``bound`` (exclusive) when the search uses one."""
         took = self.took(bound)
-        return self.bounded.format(took) if took is not None else self.config
+        return self.bounded_config.format(took) if took is not None else self.config
 
 
 PORTFOLIO: tuple[Search, ...] = (
     Search("astar-lmcut-ss", "astar(lmcut(), pruning=atom_centric_stubborn_sets())", complete=True),
-    Search("sym-bd", "sym_bd()", complete=True, translated=True, bounded="sym_bd(bound={})"),
-    Search("sym-fw", "sym_fw()", complete=True, translated=True, bounded="sym_fw(bound={})"),
+    Search("sym-bd", "sym_bd()", complete=True, translated=True, bounded_config="sym_bd(bound={})"),
+    Search("sym-fw", "sym_fw()", complete=True, translated=True, bounded_config="sym_fw(bound={})"),
 )
-# Greedy best-first search with FF finds a plan of a rover task in
-# milliseconds, often an optimal one (p08 M^H: cost 21 in 4 ms, where
-# proving 21 optimal takes 24 s): it runs while the translator does, and
-# restarts below each plan it finds for SCOUT_S, so that the symbolic
-# searches start with the tightest bound known.
+# Greedy best-first search with FF finds a plan at once, often an optimal
+# one, where proving it optimal takes long: it runs while the translator
+# does, and restarts below each plan it finds for SCOUT_S, so that the
+# symbolic searches start with the tightest bound known. Longer tightens the
+# bound further but keeps a core from the proving searches (docs/bench/tuning.md).
 SCOUT = Search("scout-gbfs-ff", "let(h, ff(), lazy_greedy([h], preferred=[h]))", complete=False,
-               bounded="let(h, ff(), lazy_greedy([h], preferred=[h], bound={}))")
+               bounded_config="let(h, ff(), lazy_greedy([h], preferred=[h], bound={}))")
 SCOUT_S = 1.0
 # Fast Downward's exit code (driver/returncodes.py, SEARCH_UNSOLVED_INCOMPLETE)
 # when a search ends without a plan: what that proves depends on the search
@@ -228,7 +228,8 @@ def run_portfolio(
     Direct searches read ``sas_text``. Translated ones wait for the
     translator and the h^2 preprocessor to turn ``pddl`` into a multi-valued
     task (symbolic search needs those variables and mutexes, and is far
-    slower on binary variables; docs/bench/tuning.md). A search named in ``delays`` starts that many seconds late,
+    slower on binary variables; docs/bench/tuning.md). A search named in
+    ``delays`` starts that many seconds late,
     and only if no answer came before; one named in ``stops`` is stopped
     after that many seconds once another search runs (never while it is the
     only one: a slow translation keeps it going).

@@ -109,7 +109,7 @@ def _bindings(
     yield from extend(0, {})
 
 
-def ground(model: Model, state: State, limit: int = 200_000) -> Task:
+def ground_task(model: Model, state: State, limit: int = 200_000) -> Task:
     """Return the ground task of ``model`` from ``state`` (reachable, relevant, duplicates merged)."""
     objects = _objects_by_type(model)
     reached: set[Atom] = set(state)
@@ -209,7 +209,7 @@ def to_sas(task: Task) -> str:
     out += [f"{var[at]} 0" for at in sorted(task.goal)]
     out += ["end_goal", str(len(task.operators))]
     for op in task.operators:
-        # ground() keeps no operator that needs an atom both true and false, so no value is overwritten here.
+        # ground_task() keeps no operator that needs an atom both true and false, so no value is overwritten here.
         assert not op.pre & op.neg_pre, op.step.text()
         cond = {var[at]: 0 for at in op.pre} | {var[at]: 1 for at in op.neg_pre}
         eff = {var[at]: 0 for at in op.add} | {var[at]: 1 for at in op.delete}
