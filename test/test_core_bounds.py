@@ -11,9 +11,10 @@ from __future__ import annotations
 import random
 from typing import Any
 
-from conftest import reference_backend
+from conftest import explicable_by_definition, reference_backend
 
-from oeg_ros.core.model import AT_START, OVER_ALL, ActionSchema, Model, State, Step, durative_action
+from oeg_ros.core.explicability import Judge
+from oeg_ros.core.model import AT_START, OVER_ALL, ActionSchema, Model, State, Step, durative_action, validate
 from oeg_ros.core.oracle import Oracle, PlanResult, Status
 from oeg_ros.core.proofs import lower
 
@@ -91,13 +92,14 @@ def test_an_over_all_negative_condition_counts_as_negation() -> None:
 ATOMS = ("p", "q", "r", "s")
 
 
-def _random_model(rng: random.Random) -> Model:
+def _random_model(rng: random.Random, min_adds: int = 1) -> Model:
+    """Nullary atoms, two to four actions; with ``min_adds`` 0 some actions only delete (an unblocking step)."""
     actions = []
     for i in range(rng.randint(2, 4)):
         pick = rng.sample(ATOMS, rng.randint(1, 3))
         pre = {(x,) for x in pick[:1] if rng.random() < 0.5}
         neg = {(x,) for x in pick[1:] if rng.random() < 0.7}
-        add = {(x,) for x in rng.sample(ATOMS, rng.randint(1, 2))}
+        add = {(x,) for x in rng.sample(ATOMS, rng.randint(min_adds, 2))}
         dele = {(x,) for x in rng.sample(ATOMS, rng.randint(0, 2))}
         actions.append(ActionSchema(f"a{i}", (), frozenset(pre), frozenset(neg), frozenset(add), frozenset(dele),
                                     cost=rng.randint(1, 5)))
@@ -150,4 +152,36 @@ def test_random_models_with_negation_get_the_reference_h_star_from_every_state()
             got = oracle.h(model, s, hints=hint)
             if (got.status, got.cost) != (want.status, want.cost):
                 wrong.append(("h", model.actions, sorted(s), got.cost, want.cost))
+    assert wrong == []
+
+
+def test_random_models_with_negation_judge_every_step_as_the_definition_does() -> None:
+    # The bounds reach explicability and the whole-plan check: with the
+    # larger states a plan passes through, a superset bound would refute
+    # (or pass) a step wrongly.
+    rng = random.Random(161)
+    wrong: list[Any] = []
+    tried = 0
+    while tried < 200:
+        robot = _random_model(rng, min_adds=0)
+        plan = reference_backend(robot, robot.init).plan
+        if not robot.uses_negation or not plan:
+            continue
+        human = _random_model(rng, min_adds=0)
+        human = Model(human.domain, human.problem, human.types, human.predicates, human.objects,
+                      tuple(ActionSchema(a.name, (), a.pre, a.neg_pre, a.add, a.delete, a.cost)
+                            for a in human.actions[: len(robot.actions)]), human.init, robot.goal, has_costs=True)
+        if len(human.actions) != len(robot.actions):
+            continue
+        tried += 1
+        judge = Judge(Oracle(Counting()), plan)
+        for model in (human, robot):
+            for t in range(len(plan) + 1):
+                if judge.explicable(model, t) != explicable_by_definition(model, plan, t):
+                    wrong.append((model.actions, plan, t))
+            v = validate(model, plan)
+            best = reference_backend(model, model.init)
+            optimal = v.valid and best.cost == v.cost
+            if judge.plan_within_regret(model) != optimal:
+                wrong.append(("whole plan", model.actions, plan))
     assert wrong == []
