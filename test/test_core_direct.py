@@ -443,14 +443,15 @@ def _random_lifted(rng: random.Random) -> Model:
                  (("a", "obj"), ("b", "obj")), tuple(actions), init, goal, has_costs=True)
 
 
-def test_random_lifted_models_get_the_reference_cost_from_both_encodings_without_a_fallback() -> None:
+def test_random_lifted_models_get_the_reference_cost_from_every_encoding_without_a_fallback() -> None:
     rng = random.Random(3)
     by_name = {s.name: s for s in PORTFOLIO}
     on_sas = DirectBackend(_never, searches=(by_name["astar-lmcut-ss"],), scout=False)
     on_pddl = DirectBackend(_never, searches=(by_name["sym-bd"],), scout=False)
-    for _ in range(12):
+    up = UPBackend("symk")  # the unified-planning problem: written from the same planner_actions()
+    for i in range(12):
         model = _random_lifted(rng)
         want = reference_backend(model, model.init)
-        for direct in (on_sas, on_pddl):
+        for direct in (on_sas, on_pddl, *[up] * (i % 3 == 0)):
             got = direct(model, model.init, 60)
             assert (got.status, got.cost) == (want.status, want.cost), model.actions
