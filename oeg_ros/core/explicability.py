@@ -21,6 +21,7 @@ from enum import Enum
 from oeg_ros.core.errors import ModelError, PlanError
 from oeg_ros.core.model import GroundAction, Model, State, Step, forced_states, validate
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.proofs import after_step
 
 
 class Mode(str, Enum):
@@ -108,10 +109,10 @@ class Judge:
             # An optimal plan from s_k starts with a_k: its tail bounds h*(s_k+1).
             return True
         if not self.naive:
-            low_next, up_next = self.oracle.bounds(model, states[k + 1], hints=[self.plan[k + 1 :]])
-            if ga.cost + low_next > here.cost + slack:
+            nxt = self.oracle.bounds(model, states[k + 1], hints=[self.plan[k + 1 :]])
+            if ga.cost + nxt.low > here.cost + slack:
                 return False  # h*(s_k) is known now, and h*(s_k+1) is already too high
-            if slack and ga.cost + up_next <= here.cost + slack:
+            if slack and ga.cost + nxt.high <= here.cost + slack:
                 return True  # a known plan from s_k+1 keeps the regret within the robot's
         # h*(s_k) <= c(a_k) + h*(s_k+1): a plan from s_k+1 that meets this
         # bound proves a_k explicable with no planner call. Candidates: the
@@ -124,7 +125,7 @@ class Judge:
         if not self.naive and self.oracle.is_slow(model):
             # Only "is some plan from s_k+1 cheap enough?" matters here, not
             # h*(s_k+1) itself: a "yes" needs any such plan, which a greedy
-            # search finds in milliseconds where the optimum took seconds to
+            # search finds at once where the optimum took long to
             # prove on this model. (Where proofs are cheap, an optimal plan
             # serves the next steps better: it often starts with them.)
             return self.oracle.cheaper(model, states[k + 1], here.cost + slack - ga.cost + 1, hints=hints,
@@ -144,10 +145,10 @@ class Judge:
         h*(s_k)) and the relaxed model's h*(s_k+1) a lower bound: such
         candidates are rejected without a planner call.
         """
-        low_next, _ = self.oracle.bounds(model, states[k + 1])
+        low_next = self.oracle.bounds(model, states[k + 1]).low
         if low_next == math.inf:
             return True
-        _, up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower)
+        up_here = self.oracle.bounds(model, states[k], hints=[self.plan[k:]], lower=lower).high
         return model.ground(self.plan[k]).cost + low_next > up_here + slack
 
     @staticmethod
@@ -162,11 +163,12 @@ class Judge:
             return 0
         prev = self.oracle.peek(model, states[k - 1])
         ga = model.ground(self.plan[k - 1])
-        if prev is None or prev.cost is None or not ga.applicable(states[k - 1]):
+        if prev is None or not ga.applicable(states[k - 1]):
             return 0
-        return max(0, prev.cost - ga.cost)
+        low = after_step(prev.proof, ga.cost).low
+        return 0 if low == math.inf else int(low)
 
-    def plan_optimal(self, model: Model) -> bool:
+    def plan_within_regret(self, model: Model) -> bool:
         """Tell whether the robot plan is valid and optimal in ``model`` (mode-aware).
 
         For a plan that is not optimal in M^R: whether it is valid in
@@ -183,14 +185,14 @@ class Judge:
             return ret.solvable and ret.plan == self.plan
         waste = 0 if self.regrets is None else self.regrets.total
         if not self.naive and waste:
-            low, _ = self.oracle.bounds(model, model.init, hints=[self.plan])
+            low = self.oracle.bounds(model, model.init, hints=[self.plan]).low
             if v.cost - low <= waste:
                 return True  # even the lower bound on h*_M(I) keeps the waste within M^R's
         if self.naive:
             best = self.oracle.h(model, model.init, hints=[self.plan])
             return best.solvable and best.cost is not None and v.cost - best.cost <= waste
         # Optimal enough unless some plan costs less than cost(π) - waste: a
-        # greedy search refutes most candidates in milliseconds.
+        # greedy search refutes most candidates at once.
         return not self.oracle.cheaper(model, model.init, v.cost - waste, hints=[self.plan])
 
 

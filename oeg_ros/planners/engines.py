@@ -1,22 +1,22 @@
 """Optimal planner calls without unified-planning: a SAS+ task on stdin, a portfolio of searches.
 
-Why: a call through UP pays 0.3-1 s before any search (PDDL writing, the
-driver's start, the Python translator), and most of the oracle's calls are
-on states along one plan in one model. Here the model is ground in Python
+Why: a call through UP pays for PDDL writing, the driver's start and the
+Python translator before any search, and most of the oracle's calls are on
+states along one plan in one model. Here the model is ground in Python
 (:mod:`oeg_ros.planners.sas`) and handed to the search binary that up-symk
 ships; SymK's binary also contains Fast Downward's A* and heuristics.
 
-Which search proves h* fastest depends on the model (issue 8, rovers p09):
-on M^R bidirectional symbolic search takes 1.7 s while forward symbolic
-search and A* are slower; on M^H + "take_image needs (calibrated ?i ?r)"
-bidirectional search gives no answer in 150 s while forward symbolic search
-and A*/LM-cut with stubborn-set pruning take ~65 s; on small tasks A*/LM-cut
-answers in milliseconds while a symbolic search spends ~0.2 s allocating its
-BDD tables. So every call runs :data:`PORTFOLIO`, two searches at a time on
+Which search proves h* fastest depends on the model: bidirectional
+symbolic search on some, forward symbolic search or A*/LM-cut where it
+stalls, and A*/LM-cut on small tasks, where a symbolic search spends longer
+allocating its BDD tables than A* needs (figures: docs/bench/tuning.md).
+So every call runs :data:`PORTFOLIO`, two searches at a time on
 a 2-core machine (A* hands its core to forward search after
 :data:`HANDOVER_S`), each search in its own process group; the first proof
-wins and the others are killed. Every configuration is optimal, so whichever
-wins, the cost is h*. A plan the caller already knows becomes the symbolic
+wins and the others are killed. Every configuration is complete
+(:attr:`oeg_ros.planners.portfolio.Search.complete`), so whichever wins, what
+it proves holds; a plan counts only when it is valid in the model and costs
+what the search says. A plan the caller already knows becomes the symbolic
 searches' bound: they then only have to prove that nothing is cheaper; a
 greedy scout (:data:`oeg_ros.planners.portfolio.SCOUT`) tightens that bound
 while the translator runs. The processes themselves are run by
@@ -29,22 +29,23 @@ import threading
 import time
 from collections.abc import Sequence
 
-from oeg_ros.core.model import Model, State, parse_plan, validate
-from oeg_ros.core.proofs import Backend, Known, PlanResult, Status
+from oeg_ros.core import proofs
+from oeg_ros.core.model import Model, State, validate
+from oeg_ros.core.proofs import Backend, Claim, Incumbent, PlanResult, Proof, Status
 from oeg_ros.planners.portfolio import PORTFOLIO, SCOUT, SCOUT_S, Outcome, Search, run_portfolio, search_bin_dir
-from oeg_ros.planners.sas import TooLarge, ground, to_pddl, to_sas
+from oeg_ros.planners.sas import TooLarge, ground_task, to_pddl, to_sas
 
-# A*/LM-cut wins the small calls, in milliseconds; forward symbolic search
-# wins only where bidirectional search stalls (the hard human models: rovers
-# p09 M^H + calibrated, 64 s, where A* takes about as long). A third search
-# would take a third of each core of a 2-core machine from the other two
-# (p08 M^H: bidirectional 24 s alone, 36 s beside two others), so after
-# this many seconds A* hands its core over to forward search.
+# A*/LM-cut wins the small calls at once; forward symbolic search wins only
+# where bidirectional search stalls. A third search would take a third of
+# each core of a 2-core machine from the other two, so after HANDOVER_S A*
+# hands its core over to forward search. Shorter loses calls A* would have
+# won; longer starves the hard calls (the figures: docs/bench/tuning.md).
 HANDOVER_S = 2.0
 DEFAULT_DELAYS = {"sym-fw": HANDOVER_S}
 DEFAULT_STOPS = {"astar-lmcut-ss": HANDOVER_S}
 # After a call on a model took longer than this, the search that won it
-# starts alone on that model's next calls (see DirectBackend._schedule).
+# starts alone on that model's next calls (see DirectBackend._schedule):
+# lower lets one noisy call fix a schedule, higher keeps hard models sharing cores.
 LEARN_AFTER_S = 5.0
 MAX_LEARNED = 4096
 
@@ -104,62 +105,69 @@ class DirectBackend:
         scout = f"; scout {SCOUT.config} for {SCOUT_S:g} s" if self.scout else ""
         return f"portfolio {names}{scout} (up-symk search binary)"
 
-    bounded = True  # takes a known plan, and answers below() (see oeg_ros.core.proofs.Backend)
+    takes_incumbent = True  # takes an incumbent, and answers below() (see oeg_ros.core.proofs.Backend)
 
-    def __call__(self, model: Model, state: State, timeout: float, known: Known | None = None) -> PlanResult:
-        """Return an optimal plan from ``state`` (or UNSOLVABLE); ``known``: a valid plan and its cost."""
+    def __call__(self, model: Model, state: State, timeout: float, incumbent: Incumbent | None = None) -> PlanResult:
+        """Return an optimal plan from ``state`` (or UNSOLVABLE); ``incumbent``: a valid plan and its cost."""
         start = time.monotonic()
-        out = self._run(model, state, timeout, None if known is None else known[0], below=False)
+        out = self._run(model, state, timeout, None if incumbent is None else incumbent[0], below=False)
         if isinstance(out, PlanResult):
             return out
-        if out.status is Status.SOLVED:
-            plan = parse_plan(out.text, "search plan")
-            check = validate(model, plan, state)
-            if not check.valid:
-                # The encoding and the model disagree: never answer from it.
-                return self._fall_back(model, state, timeout, start)
-            return PlanResult(Status.SOLVED, check.cost, plan, message=out.why)
-        if out.status is Status.UNSOLVABLE and known is not None:
-            # Nothing cheaper than the known plan (validated by the caller), so it is optimal.
-            check = validate(model, known[1], state)
-            if check.valid and check.cost == known[0]:
-                return PlanResult(Status.SOLVED, known[0], known[1], message=f"{out.why} (bound {known[0]})")
-            return self._fall_back(model, state, timeout, start)
-        if out.status is Status.UNSOLVABLE:
-            return PlanResult(Status.UNSOLVABLE, message=out.why)
-        if out.status is Status.TIMEOUT:
+        if out.failure is Status.TIMEOUT:
             return PlanResult(Status.TIMEOUT, message=f"planner portfolio {out.why}")
-        return self._fall_back(model, state, timeout, start)
+        proof = self._checked(model, state, out)
+        message = out.why
+        if proof is not None and incumbent is not None:
+            if proof.low > incumbent[0]:
+                proof = None  # "nothing as cheap as a valid plan": the encoding and the model disagree
+            else:
+                # Validated by the caller: with "nothing cheaper" it is optimal.
+                met = proof & proofs.upper(incumbent[0], incumbent[1])
+                if met.exact and met.plan is incumbent[1] and proof.plan is None:
+                    message = f"{message} (bound {incumbent[0]})"
+                    check = validate(model, incumbent[1], state)
+                    if not (check.valid and check.cost == incumbent[0]):
+                        met = proofs.NOTHING  # the caller's plan is not what it said: no answer from it
+                proof = met
+        exact = None if proof is None else proof.answer(message)
+        return exact if exact is not None else self._fall_back(model, state, timeout, start)
 
     def below(self, model: Model, state: State, timeout: float, bound: int) -> PlanResult:
-        """Return a plan from ``state`` cheaper than ``bound`` (SOLVED, not necessarily optimal), or UNSOLVABLE.
+        """Tell whether some plan from ``state`` costs less than ``bound``: a BOUNDED (or exact) answer.
 
-        UNSOLVABLE here means "nothing costs less than ``bound``": proved by
-        a bounded optimal search, or by an optimal plan that costs
-        ``bound`` or more. The greedy scout answers most "yes" cases in
-        milliseconds; a "no" needs the proof.
+        The answer's proof either holds a plan cheaper than ``bound`` (found
+        by any search, the greedy scout's too: an upper bound only), or
+        proves that nothing costs less (a complete search given the bound,
+        or an optimal plan that costs ``bound`` or more). The scout answers
+        most "yes" cases at once; a "no" needs the proof.
         """
         start = time.monotonic()
         out = self._run(model, state, timeout, bound, below=True)
         if isinstance(out, PlanResult):
-            if out.status is Status.SOLVED and out.cost is not None and out.cost >= bound:
-                return PlanResult(Status.UNSOLVABLE, message=out.message)
             return out
-        if out.status is Status.SOLVED:
-            plan = parse_plan(out.text, "search plan")
-            check = validate(model, plan, state)
-            if check.valid and check.cost < bound:
-                return PlanResult(Status.SOLVED, check.cost, plan, message=out.why)
-            if check.valid:  # an optimal search's plan (A* takes no bound): nothing is cheaper
-                return PlanResult(Status.UNSOLVABLE, message=out.why)
-        if out.status is Status.UNSOLVABLE:
-            return PlanResult(Status.UNSOLVABLE, message=out.why)
-        if out.status is Status.TIMEOUT:
+        if out.failure is Status.TIMEOUT:
             return PlanResult(Status.TIMEOUT, message=f"planner portfolio {out.why}")
-        exact = self._fall_back(model, state, timeout, start)  # answer from an optimal plan instead
-        if exact.status is Status.SOLVED and exact.cost is not None and exact.cost >= bound:
-            return PlanResult(Status.UNSOLVABLE, message=exact.message)
-        return exact
+        proof = self._checked(model, state, out)
+        if proof is not None and (proof.high < bound or proof.low >= bound):
+            return proof.answer(out.why) or PlanResult(Status.BOUNDED, message=out.why, bounds=proof)
+        return self._fall_back(model, state, timeout, start)  # an optimal plan decides it instead
+
+    @staticmethod
+    def _checked(model: Model, state: State, out: Outcome) -> Proof | None:
+        """Return the outcome's proof about (model, state), or None when its plan is not what the search says.
+
+        The plan must be valid in the model and cost what its plan file
+        states (the cost the search optimised): otherwise the encoding and
+        the model disagree, and nothing from this run is an answer.
+        """
+        proof = out.proof
+        if out.failure is not None or proof.claim is Claim.NOTHING:
+            return None
+        if proof.plan is not None:
+            check = validate(model, proof.plan, state)
+            if not check.valid or check.cost != proof.high:
+                return None
+        return Proof(proof.low, proof.high, proof.plan, proof.by, model, state)
 
     def _run(self, model: Model, state: State, timeout: float, bound: int | None, below: bool) -> Outcome | PlanResult:
         """Run the portfolio on (model, state); a PlanResult when no search had to run (or could)."""
@@ -169,7 +177,7 @@ class DirectBackend:
         if self.bin_dir is None:
             return self._fall_back(model, state, timeout, start)
         try:
-            task = ground(model, state, self.limit)
+            task = ground_task(model, state, self.limit)
         except TooLarge:
             return self._fall_back(model, state, timeout, start)
         if task.unsolvable:
@@ -179,7 +187,7 @@ class DirectBackend:
         delays, stops = self._schedule(key)
         out = run_portfolio(to_sas(task), pddl, self.searches, timeout, self.bin_dir, delays, bound, stops,
                             scout=SCOUT if self.scout else None, below=below)
-        if out.status in (Status.SOLVED, Status.UNSOLVABLE) and out.winner in self._names:
+        if out.failure is None and out.winner in self._names:
             self._learn(key, out.winner, time.monotonic() - start - out.began)
         return out
 
