@@ -20,8 +20,10 @@
   <exec_depend>python3-aiohttp</exec_depend>
   <!-- display speak:=true: espeak-ng -->
   <exec_depend>espeak-ng</exec_depend>
-  <!-- unified-planning, up-fast-downward, up-symk, mcap, mcap-ros2-support, dask and distributed
-       come from PyPI (see requirements.txt) -->
+  <!-- narration's grammar (core/grammar.py): articles and plurals -->
+  <exec_depend>python3-inflect</exec_depend>
+  <!-- unified-planning, up-fast-downward, up-symk, mcap, mcap-ros2-support, dask, distributed and
+       lemminflect come from PyPI (see requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
 

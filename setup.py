@@ -23,7 +23,7 @@ setup(
     package_data={"oeg_ros.human": ["display_assets/*"]},
     install_requires=[
         "setuptools", "unified-planning", "up-fast-downward", "up-symk", "jsonschema", "fastjsonschema", "PyYAML",
-        "aiohttp",
+        "aiohttp", "lemminflect", "inflect",
         "mcap", "mcap-ros2-support", "dask", "distributed",
     ],
     extras_require={"report": ["matplotlib"]},

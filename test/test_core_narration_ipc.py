@@ -2,9 +2,8 @@
 
 Each human model is the IPC domain with one belief edited (stated below), so
 the explanations are the ones the explainer would really give. Every
-sentence must read as English about the domain: no ``(an object)``, no raw
-``?x``, the step it precedes named in words, and each change's action and
-predicate named in words.
+sentence must keep the rules of docs/lexicon.md (test_core_lexicon.check_words)
+and name the step it precedes with its objects.
 """
 
 from __future__ import annotations
@@ -16,10 +15,11 @@ from typing import Any
 
 import pytest
 from conftest import PLANNER, close_oracle
+from test_core_lexicon import check_words
 
 from oeg_ros import api
-from oeg_ros.core.features import Change
-from oeg_ros.core.narration import Narrator, words
+from oeg_ros.core.model import Step
+from oeg_ros.core.narration import Narrator
 
 DATA = Path(__file__).resolve().parent / "data" / "ipc"
 
@@ -45,6 +45,9 @@ CASES = {
     )),
     "driverlog": Case("driverlog", "pfile1.pddl", "a truck drives without a driver on board", (
         ("(at ?truck ?loc-from)\n   (driving ?driver ?truck) (link", "(at ?truck ?loc-from)\n   (link"),
+    )),
+    "ferry": Case("ferry", "p-10locs-5cars.pddl", "the ferry takes any number of cars", (
+        ("(at ?car ?loc) (at-ferry ?loc) (empty-ferry))", "(at ?car ?loc) (at-ferry ?loc))"),
     )),
 }
 
@@ -80,27 +83,17 @@ def explained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Any, 
 def test_generic_sentences_on_ipc_domains_read_as_words(name: str, explained: dict[str, Any]) -> None:
     robot, data = explained[name]
     assert data["explanations"], f"{name}: the edited belief must need explaining"
+    n = Narrator(robot)
     for e in data["explanations"]:
         text = e["text"]
-        assert "(an object)" not in text and "an object" not in text
-        assert not re.search(r"\?\w", text), text
-        assert "{" not in text and "}" not in text
+        check_words(text, robot)
         step = data["plan"][e["step"]] if e["step"] < len(data["plan"]) else None
-        lead = text.split(":")[0]
-        named = re.findall(r"[\w-]+", lead)
-        assert lead.startswith("Before I "), text
+        lead = text.split(": ", 1)[0]
         if step:
-            assert all(w in named for w in words(step["action"]).split()), f"the step's action: {text}"
-            assert all(arg in named for arg in step["args"]), f"the step's objects: {text}"
+            assert lead == f"Before I {n.action_phrase(Step(step['action'], tuple(step['args'])))}", text
+            assert re.search(r"\b(" + "|".join(map(re.escape, step["args"])) + r")\b", lead), text
         else:
             assert lead == "Before I report that I am done"
-        for j in e["features"]:
-            change = Change.from_json(j)
-            f = change.feature
-            if f.atom is not None:
-                assert words(f.atom[0]) in text, f"predicate {f.atom[0]} not named in words: {text}"
-            if f.action is not None and (step is None or f.action != step["action"]):
-                assert words(f.action) in text, f"action {f.action} not named in words: {text}"
 
 
 def test_gripper_says_which_step_it_precedes_and_names_the_gripper(explained: dict[str, Any]) -> None:
@@ -112,6 +105,7 @@ def test_gripper_says_which_step_it_precedes_and_names_the_gripper(explained: di
     assert text.startswith(f"Before I move from {moved[0]} to {moved[1]}:"), text
     # Both grippers are used by the plan's picks, so the parameter stays a noun of its own.
     assert "with a gripper" in text and "the gripper is free" in text, text
+    assert "the gripper is no longer free" in text, text
 
 
 def test_untyped_parameters_read_as_their_typing_predicate(explained: dict[str, Any]) -> None:
@@ -124,8 +118,7 @@ def test_untyped_parameters_read_as_their_typing_predicate(explained: dict[str, 
 
 def test_a_parameter_every_step_agrees_on_is_bound_to_its_object(explained: dict[str, Any]) -> None:
     robot, data = explained["gripper"]
-    from oeg_ros.core.features import Feature, Kind
-    from oeg_ros.core.model import Step
+    from oeg_ros.core.features import Change, Feature, Kind
 
     plan = [Step(s["action"], tuple(s["args"])) for s in data["plan"]]
     picks = {s.args[1] for s in plan if s.action == "pick"}
@@ -133,7 +126,7 @@ def test_a_parameter_every_step_agrees_on_is_bound_to_its_object(explained: dict
     at_robby = Change(Feature(Kind.PRECONDITION, "pick", ("at-robby", "?room")), "remove")
     move = next(s for s in plan if s.action == "move")
     text = Narrator(robot).sentence([at_robby], move, plan)
-    assert f"{next(iter(picks))} is at robby" in text, text
+    assert f"robby is not at {next(iter(picks))}" in text, text
 
 
 def test_the_ends_of_a_move_and_what_the_robot_holds_read_as_english(explained: dict[str, Any]) -> None:
@@ -142,6 +135,21 @@ def test_the_ends_of_a_move_and_what_the_robot_holds_read_as_english(explained: 
     step = sat["plan"][first["step"]]
     assert step["action"] == "turn_to"  # turn_to(?s ?d_new ?d_prev): the new direction, then the old one
     s, new, prev = step["args"]
-    assert first["text"].startswith(f"Before I turn {s} to {new} from {prev}:"), first["text"]
+    assert first["text"].startswith(f"Before I turn {s} from {prev} to {new}:"), first["text"]
     _, blocks = explained["blocks"]
-    assert "when I am holding the thing x" in blocks["explanations"][0]["text"]
+    assert "when I am holding" in blocks["explanations"][0]["text"]
+
+
+def test_driverlog_says_what_the_truck_needs_in_words(explained: dict[str, Any]) -> None:
+    """Before the lexicon: "I can only drive truck with truck1 and driver1 when driving(driver1, truck1)"."""
+    _, drive = explained["driverlog"]
+    texts = [e["text"] for e in drive["explanations"]]
+    assert texts == ["Before I walk driver1 from s1 to p1-0: I can only drive truck1 with driver1 when driver1 is "
+                     "driving truck1."], texts
+
+
+def test_ferry_says_the_ferry_must_be_empty(explained: dict[str, Any]) -> None:
+    _, ferry = explained["ferry"]
+    text = ferry["explanations"][0]["text"]
+    # The 0-ary empty-ferry: no car of the plan is the one to board, so the car stays a noun.
+    assert text.endswith(": I can only board a car when my ferry is empty."), text

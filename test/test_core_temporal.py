@@ -202,14 +202,14 @@ def test_narration_says_when_a_condition_must_hold() -> None:
     phrases = Phrases(actions={"move": "move", "charge": "charge"},
                       predicates={"battery_full": "the battery is charged"})
     text = Narrator(robot, phrases).sentence([change], Step("askcharge", ("leia", "entrance", "chargingroom")))
-    assert "I can only move while the battery is charged" in text
+    assert text.endswith(": while I move, the battery must be charged."), text
     start = Change(Feature(Kind.PRECONDITION, "move", ("battery_full", "?r"), time=AT_START), "add")
     end_eff = Change(Feature(Kind.ADD_EFFECT, "charge", ("battery_full", "?r"), time=AT_END), "add")
     start_del = Change(Feature(Kind.DELETE_EFFECT, "move", ("robot_at", "?r", "?r1"), time=AT_START), "add")
     n = Narrator(robot, phrases)
     assert "I can only move when the battery is charged" in n.sentence([start], None)
     assert "after I charge, the battery is charged" in n.sentence([end_eff], None)
-    assert "as soon as I start to move, it is no longer true that" in n.sentence([start_del], None)
+    assert "as soon as I start moving, the robot is no longer at the room" in n.sentence([start_del], None)
 
 
 def test_plansys2_patrol_example_with_a_missing_at_start_condition() -> None:

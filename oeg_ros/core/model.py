@@ -183,6 +183,8 @@ class Model:
     goal: frozenset[Atom]
     has_costs: bool = False
     source: str = field(default="", compare=False)
+    # (predicate, template) from the comments the domain writes beside its predicates (core/lexicon.py)
+    comments: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
     @cached_property
     def action_map(self) -> dict[str, ActionSchema]:

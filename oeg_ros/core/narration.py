@@ -1,17 +1,8 @@
 """Plain-English sentences for sub-explanations, for any domain.
 
-The generic narrator needs no phrase file: it words action and predicate
-names ("at-robby" reads "at robby"), names the step it precedes with its
-objects ("Before I move from rooma to roomb": parameters named after a
-preposition keep it), and reads every lifted parameter as a noun taken from
-the domain: the parameter's type, else (untyped domains) the static unary
-precondition that types it (``(gripper ?g)``: "a gripper"), else its own
-name. A parameter of another action than the step's is bound to an object
-when that is unambiguous -- every step of that action in the robot's plan
-uses the same object there, or (typed domains) the step has exactly one
-object of that type -- and otherwise reads "a gripper", then "the gripper".
-
-A YAML phrase file overrides the wording per action and per predicate::
+Each action and predicate is worded by the lexicon :mod:`oeg_ros.core.lexicon`
+infers from the domain ("drive {?t} from {?from} to {?to} with {?d}", "{0}
+is driving {1}"); a YAML phrase file overrides any entry::
 
     actions:
       take_image: "take the image of {?o} with {?i}"
@@ -19,27 +10,37 @@ A YAML phrase file overrides the wording per action and per predicate::
       calibrated: "{0} is calibrated for {1}"
 
 Action phrases complete "Before I ..." and name the action's own parameters
-(``{?o}``); predicate phrases are statements that take the atom's arguments
-by position (``{0}``). Unbound slots read as "a <noun>".
+(``{?o}``); predicate phrases are present-tense statements that take the
+atom's arguments by position (``{0}``). A statement is turned into the form
+a change needs by :func:`oeg_ros.core.grammar.transform` ("is no longer",
+"was not", "must be"), so a phrase file's wording gets those too.
+
+A sentence leads with the step it precedes, then one short sentence per
+action the changes are about: "Before I drive truck1 from s0 to s1 with
+driver1: I can only drive truck1 when driver1 is driving truck1." A
+parameter of another action than the step's is bound to an object when that
+is unambiguous -- every step of that action in the robot's plan uses the
+same object there, or (typed domains) the step has exactly one object of
+that type -- and otherwise reads "a camera", then "the camera".
 """
 
 from __future__ import annotations
 
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 
 from oeg_ros.core.errors import ModelError
-from oeg_ros.core.features import Change, Kind
+from oeg_ros.core.features import Change, Feature, Kind
+from oeg_ros.core.grammar import PREPOSITIONS, Form, article, gerund, listing, tokens, transform
+from oeg_ros.core.lexicon import Lexicon, infer
 from oeg_ros.core.model import AT_END, AT_START, OVER_ALL, Atom, Model, Step
 
+_Said = Callable[[Mapping[Kind, "Form | None"]], str]
+_PARTICLES = frozenset({"up", "down", "off", "out", "away", "back", "over", "on"})  # "put down {?x}": the verb's
 _SLOT = re.compile(r"\{(\?[\w-]+|\d+)\}")
-_ORDINAL = {1: "other", 2: "third", 3: "further"}
-_DIRECTION = {"new": "to", "prev": "from", "previous": "from", "old": "from"}  # names of a move's two ends
-_PREPOSITIONS = frozenset({"from", "to", "into", "onto", "on", "in", "at", "with", "via", "off", "through", "toward"})
 
 
 @dataclass(frozen=True)
@@ -75,126 +76,69 @@ class Phrases:
 
 
 def words(name: str) -> str:
-    """Return a PDDL name as words: ``at-robby`` -> ``at robby``."""
-    return " ".join(t for t in re.split(r"[-_\s]+", name.lstrip("?")) if t)
+    """Return a PDDL name as words: ``at-robby`` -> ``at robby``, ``handempty`` -> ``hand empty``."""
+    return " ".join(tokens(name))
 
 
-def _a(noun: str) -> str:
-    if noun.startswith("other "):
-        return "an" + noun
-    return ("an " if noun[:1] in "aeiou" else "a ") + noun
+def _segments(template: str) -> list[tuple[str, list[str]]]:
+    """Split an action template into its lead words and (preposition, slots) parts.
 
-
-def _listing(items: Sequence[str]) -> str:
-    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
-
-
-def _preposition(param: str) -> str | None:
-    """Return the preposition a parameter is named after (``?loc-from``: "from"; ``?d_new``: "to"), if any."""
-    tokens = words(param).split()
-    found = [_DIRECTION.get(t, t) for t in tokens if t in _PREPOSITIONS or t in _DIRECTION]
-    return found[-1] if found else None
-
-
-def _verb(action: str, placed: Sequence[str]) -> str:
-    """Return the action's words, less a final preposition that a parameter says ("turn to" + "to d1")."""
-    parts = words(action).split()
-    if len(parts) > 1 and parts[-1] in _PREPOSITIONS and any(p.split()[0] == parts[-1] for p in placed):
-        parts = parts[:-1]
-    return " ".join(parts)
+    ``calibrate {?i} on {?t} at {?w}`` -> [("calibrate", ["?i"]), ("on", ["?t"]), ("at", ["?w"])]: the
+    first part is the verb with its direct object (if any), each later one names a role.
+    """
+    out: list[tuple[str, list[str]]] = [("", [])]
+    ws = template.split()
+    for i, w in enumerate(ws):
+        m = _SLOT.fullmatch(w)
+        if m:
+            out[-1][1].append(m.group(1))
+        elif w == "and" and out[-1][1] and i + 1 < len(ws) and _SLOT.fullmatch(ws[i + 1]):
+            continue
+        elif (w in PREPOSITIONS and i + 1 < len(ws) and _SLOT.fullmatch(ws[i + 1]) and (out[0][0] or out[0][1])
+              and not (i == 1 and w in _PARTICLES)):
+            out.append((w, []))  # a role: "from {?y}"; a preposition without a slot is the verb's ("go up")
+        else:
+            lead, slots = out[-1]
+            out[-1] = ((lead + " " + w).strip(), slots)
+    return out
 
 
 class Narrator:
-    """Turn changes into a sentence said just before a given plan step."""
+    """Turn changes into the words said just before a given plan step."""
 
-    def __init__(self, model: Model, phrases: Phrases | None = None) -> None:
+    def __init__(self, model: Model, phrases: Phrases | None = None, lexicon: Lexicon | None = None) -> None:
         self.model = model
         self.phrases = phrases or Phrases()
-
-    # -- what the domain says about its parameters ---------------------------------
-    @cached_property
-    def _static_unary(self) -> frozenset[str]:
-        changed = {at[0] for a in self.model.actions for at in a.add | a.delete}
-        return frozenset(p for p, sig in self.model.predicates if len(sig) == 1 and p not in changed)
-
-    @cached_property
-    def _nouns(self) -> dict[tuple[str, str], str]:
-        """(action, ?param) -> the noun it reads as; unique within the action."""
-        out: dict[tuple[str, str], str] = {}
-        for a in self.model.actions:
-            for param, typ in a.params:
-                out[(a.name, param)] = self._noun(a.name, param, typ)
-            seen: dict[str, list[str]] = {}
-            for param, _ in a.params:
-                seen.setdefault(out[(a.name, param)], []).append(param)
-            for noun, params in seen.items():
-                # Two locations of one action: "a location" and "another location".
-                for i, param in enumerate(params[1:], 1):
-                    out[(a.name, param)] = f"{_ORDINAL[min(i, 3)]} {noun}"
-        return out
-
-    def _noun(self, action: str, param: str, typ: str) -> str:
-        if typ and typ != "object":
-            return words(typ)
-        typing = sorted(at[0] for at in self.model.action(action).pre
-                        if len(at) == 2 and at[1] == param and at[0] in self._static_unary)
-        if typing:
-            return words(typing[0])
-        name = " ".join(t for t in words(param).split() if t not in _PREPOSITIONS) or words(param)
-        return name if len(name) >= 3 else f"thing {name}"
+        self.lexicon = lexicon or infer(model)
+        self.actions = {**self.lexicon.actions, **self.phrases.actions}
+        self.predicates = {**self.lexicon.predicates, **self.phrases.predicates}
 
     def noun(self, action: str, param: str) -> str:
-        return self._nouns.get((action, param), words(param))
+        return self.lexicon.nouns.get((action, param)) or words(param)
 
-    # -- sentences -----------------------------------------------------------------
-    def sentence(self, changes: Sequence[Change], step: Step | None, plan: Sequence[Step] = ()) -> str:
-        """Return one sentence: the step it precedes, then each change bound to that step.
-
-        ``plan`` is the robot's whole plan (prefix included): parameters of
-        other actions are bound to the objects its steps of that action use,
-        where they all agree. Conditions are said before effects ("I can
-        only ... when ...; after I ..., ..."), which reads as cause and
-        consequence; the set itself is unchanged.
-        """
-        if step is None:
-            lead = "Before I report that I am done"
-        else:
-            lead = f"Before I {self.action_phrase(step)}"
-        ordered = sorted(changes, key=lambda c: (_ORDER[c.feature.kind], c.key))
-        clauses = [self.clause(c, step, plan) for c in ordered]
-        return f"{lead}: " + "; ".join(clauses) + "."
-
+    # -- naming actions ------------------------------------------------------------
     def action_phrase(self, step: Step) -> str:
-        """Name a ground step in words: its phrase, or "move from rooma to roomb"."""
+        """Name a ground step in words: "drive truck1 from s0 to s1 with driver1"."""
         schema = self.model.action(step.action)
         binding = {p: a for (p, _), a in zip(schema.params, step.args)}
-        template = self.phrases.actions.get(step.action)
-        if template is not None:
-            return _SLOT.sub(lambda m: binding.get(m.group(1), m.group(1)), template)
-        direct, placed = [], []
-        for param, _ in schema.params:
-            prep = _preposition(param)
-            (placed.append(f"{prep} {binding[param]}") if prep else direct.append(binding[param]))
-        return " ".join([_verb(step.action, placed), *([_listing(direct)] if direct else []), *placed])
+        template = self.actions.get(step.action) or words(step.action)
+        return _SLOT.sub(lambda m: binding.get(m.group(1)) or article(self.noun(step.action, m.group(1))), template)
 
-    def action_ref(self, action: str, step: Step | None, atom: Atom | None = None, plan: Sequence[Step] = ()) -> str:
-        """Name another action than the step's, with the objects (or nouns) the atom is about."""
-        schema = self.model.action(action)
+    def action_ref(self, action: str, step: Step | None, atoms: Sequence[Atom] = (), plan: Sequence[Step] = ()) -> str:
+        """Name another action than the step's with the objects (or nouns) the atoms are about.
+
+        The roles no atom mentions are left out ("take image with camera0", not every parameter).
+        """
         binding = self._binding(action, step, plan)
-        about = [p for p, _ in schema.params if atom and p in atom[1:]]
-
-        def np(param: str) -> str:
-            return binding.get(param) or _a(self.noun(action, param))
-
-        template = self.phrases.actions.get(action)
-        if template is not None:
-            keep = {p: binding[p] for p in about if p in binding}
-            return _SLOT.sub(lambda m: keep.get(m.group(1)) or _a(self.noun(action, m.group(1))), template)
-        if not about:
-            return words(action)
-        direct = [np(p) for p in about if not _preposition(p)]
-        placed = [f"{_preposition(p)} {np(p)}" for p in about if _preposition(p)]
-        return " ".join([_verb(action, placed), *([f"with {_listing(direct)}"] if direct else []), *placed])
+        about = {x for at in atoms for x in at[1:]}
+        parts = []
+        for i, (lead, slots) in enumerate(_segments(self.actions.get(action) or words(action))):
+            keep = [p for p in slots if p in about] if i else slots
+            if not keep and i:
+                continue
+            names = [binding.get(p) or article(self.noun(action, p)) for p in keep]
+            parts.append(" ".join(x for x in (lead, listing(names) if names else "") if x))
+        return " ".join(parts)
 
     def _binding(self, action: str, step: Step | None, plan: Sequence[Step] = ()) -> dict[str, str]:
         schema = self.model.action(action)
@@ -209,7 +153,7 @@ class Narrator:
         if step is None or uses:
             return out
         # The plan never runs the action: a typed parameter reads as the step's
-        # object of its type when there is exactly one ("calibrated(camera0, rover0)").
+        # object of its type when there is exactly one ("camera0 on rover0").
         by_type: dict[str, set[str]] = {}
         for (_, t), a in zip(self.model.action(step.action).params, step.args):
             by_type.setdefault(t, set()).add(a)
@@ -218,26 +162,18 @@ class Narrator:
                 out[p] = next(iter(by_type[t]))
         return out
 
-    def _bind(self, atom: Atom, action: str | None, step: Step | None, plan: Sequence[Step]) -> list[str]:
+    # -- statements ----------------------------------------------------------------
+    def statement(self, atom: Atom, action: str | None = None, step: Step | None = None,
+                  plan: Sequence[Step] = (), form: Form | None = None) -> str:
+        """Say ``atom`` (in ``form``: "is no longer", "was not", ...), lifted arguments bound to the step."""
         if action is None:
-            return list(atom[1:])
-        binding = self._binding(action, step, plan)
-        return [binding.get(x) or f"the {self.noun(action, x)}" if x.startswith("?") else x for x in atom[1:]]
-
-    def statement(self, atom: Atom, action: str | None, step: Step | None, plan: Sequence[Step] = ()) -> str:
-        """Say that ``atom`` holds: its phrase, else "left is free", "rooma is a room", "at(r, w)"."""
-        args = self._bind(atom, action, step, plan)
-        template = self.phrases.predicates.get(atom[0])
-        pred = words(atom[0])
-        if template is None:
-            if not args:
-                return f"{pred} holds"
-            if len(args) == 1:
-                if atom[0] in self._static_unary:
-                    return f"{args[0]} is {_a(pred)}"
-                # "holding ?x" is what the robot is doing: "I am holding b" (first person, as the lead).
-                return f"I am {pred} {args[0]}" if pred.endswith("ing") and " " not in pred else f"{args[0]} is {pred}"
-            return f"{pred}({', '.join(args)})"
+            args = list(atom[1:])
+        else:
+            binding = self._binding(action, step, plan)
+            args = [binding.get(x) or f"the {self.noun(action, x)}" if x.startswith("?") else x for x in atom[1:]]
+        template = self.predicates.get(atom[0]) or self._fallback(atom[0], len(args))
+        if form is not None:
+            template = transform(template, form)
 
         def fill(m: re.Match[str]) -> str:
             slot = m.group(1)
@@ -245,37 +181,92 @@ class Narrator:
 
         return _SLOT.sub(fill, template)
 
-    def clause(self, change: Change, step: Step | None, plan: Sequence[Step] = ()) -> str:
-        f, adding = change.feature, change.change == "add"
+    def _fallback(self, pred: str, n: int) -> str:
+        """A predicate the model does not declare (a phrase-less atom of another model)."""
+        return f"{{0}} is {words(pred)}" + "".join(f" {{{i}}}" for i in range(1, n)) if n else f"I am {words(pred)}"
+
+    # -- sentences -----------------------------------------------------------------
+    def sentence(self, changes: Sequence[Change], step: Step | None, plan: Sequence[Step] = ()) -> str:
+        """Return the words for one sub-explanation: the step it precedes, then what makes it sensible.
+
+        ``plan`` is the robot's whole plan (prefix included): parameters of
+        other actions are bound to the objects its steps of that action use,
+        where they all agree. Changes of one kind about one action share a
+        clause ("when A and B"); the clauses about one action make one
+        sentence. The set of changes is unchanged: only its wording.
+        """
+        lead = "Before I report that I am done" if step is None else f"Before I {self.action_phrase(step)}"
+        ordered = sorted(changes, key=lambda c: (_ORDER[c.feature.kind], c.change != "add", c.key))
+        groups: dict[tuple[str | None, Kind, str, str | None, int | None], list[Change]] = {}
+        for c in ordered:
+            f = c.feature
+            groups.setdefault((f.action, _FAMILY.get(f.kind, f.kind), c.change, f.time, f.value), []).append(c)
+        by_action: dict[str | None, list[str]] = {}
+        for key, group in groups.items():
+            by_action.setdefault(key[0], []).append(self.clause(group, step, plan))
+        said = ["; ".join(clauses) for clauses in by_action.values()]
+        return f"{lead}: " + ". ".join(s if i == 0 else s[:1].upper() + s[1:] for i, s in enumerate(said)) + "."
+
+    def clause(self, group: Sequence[Change] | Change, step: Step | None, plan: Sequence[Step] = ()) -> str:
+        """One clause for changes that share an action, a kind, a direction and a time."""
+        changes = [group] if isinstance(group, Change) else list(group)
+        f, adding = changes[0].feature, changes[0].change == "add"
         own = step is not None and f.action == step.action
-        act = "do this" if own or f.action is None else self.action_ref(f.action, step, f.atom, plan)
+        atoms = [c.feature.atom for c in changes if c.feature.atom is not None]
+        act = "do this" if own or f.action is None else self.action_ref(f.action, step, atoms, plan)
         if f.kind is Kind.COST:
             return f"to {act} costs {f.value}" if adding else f"to {act} does not cost {f.value}"
-        assert f.atom is not None
-        stmt = self.statement(f.atom, f.action, step, plan)
-        # A durative action's condition says when it must hold: at the start
-        # ("when"), throughout ("while"), or for the action to end.
-        when = "while" if f.time == OVER_ALL else "when"
-        can = f"complete {'this' if own else act}" if f.time == AT_END else act
-        if f.kind is Kind.PRECONDITION:
-            not_stmt = f"it is not true that {stmt}"
-            return f"I can only {can} {when} {stmt}" if adding else f"I can {can} even {when} {not_stmt}"
-        if f.kind is Kind.NEGATIVE_PRECONDITION:
-            not_stmt = f"it is not true that {stmt}"
-            return f"I can only {can} {when} {not_stmt}" if adding else f"I can {can} even {when} {stmt}"
-        if f.time == AT_START:
-            done = "as soon as I start this" if own else f"as soon as I start to {act}"
-        else:
-            done = "after this" if own else f"after I {act}"
-        if f.kind is Kind.ADD_EFFECT:
-            return f"{done}, {stmt}" if adding else f"{done}, it is not necessarily true that {stmt}"
-        if f.kind is Kind.DELETE_EFFECT:
-            return f"{done}, it is no longer true that {stmt}" if adding else f"{done}, it is still true that {stmt}"
-        if f.kind is Kind.INIT:
-            return f"at the start, {stmt}" if adding else f"at the start, it was not true that {stmt}"
-        return f"the mission also requires that {stmt}" if adding else f"the mission does not require that {stmt}"
+
+        def said(forms: Mapping[Kind, Form | None]) -> str:
+            return listing([self.statement(c.feature.atom, c.feature.action, step, plan, forms[c.feature.kind])
+                            for c in changes if c.feature.atom is not None])
+
+        return _CLAUSES[f.kind](self, f, adding, own, act, said)
 
 
+def _condition(n: Narrator, f: Feature, adding: bool, own: bool, act: str, said: _Said) -> str:
+    pre, neg = Kind.PRECONDITION, Kind.NEGATIVE_PRECONDITION
+    needed = {pre: None, neg: Form.NOT}  # what the action needs
+    spared = {pre: Form.NOT, neg: None}  # what it can do without
+    if f.time == OVER_ALL:
+        during = "while I do this" if own else f"while I {act}"
+        if adding:
+            return f"{during}, {said({pre: Form.MUST, neg: Form.MUST_NOT})}"
+        return f"I can {'do this' if own else act} even while {said(spared)}"
+    if f.time == AT_END:
+        finish = "finish this" if own else f"finish {gerund(act)}"
+        return f"I can only {finish} when {said(needed)}" if adding else f"I can {finish} even when {said(spared)}"
+    return f"I can only {act} when {said(needed)}" if adding else f"I can {act} even when {said(spared)}"
+
+
+def _effect(n: Narrator, f: Feature, adding: bool, own: bool, act: str, said: _Said) -> str:
+    if f.time == AT_START:
+        done = "as soon as I start this" if own else f"as soon as I start {gerund(act)}"
+    else:
+        done = "after this" if own else f"after I {act}"
+    if adding:
+        return f"{done}, {said({Kind.ADD_EFFECT: None, Kind.DELETE_EFFECT: Form.NO_LONGER})}"
+    return f"{done}, {said({Kind.ADD_EFFECT: Form.NOT_NECESSARILY, Kind.DELETE_EFFECT: Form.STILL})}"
+
+
+def _init(n: Narrator, f: Feature, adding: bool, own: bool, act: str, said: _Said) -> str:
+    return f"at the start, {said({Kind.INIT: Form.WAS if adding else Form.WAS_NOT})}"
+
+
+def _goal(n: Narrator, f: Feature, adding: bool, own: bool, act: str, said: _Said) -> str:
+    return f"the mission {'also requires' if adding else 'does not require'} that {said({Kind.GOAL: None})}"
+
+
+# Conditions (and effects) of one action said together: "when A and B are not", "after it, A and no longer B".
+_FAMILY = {Kind.NEGATIVE_PRECONDITION: Kind.PRECONDITION, Kind.DELETE_EFFECT: Kind.ADD_EFFECT}
+_CLAUSES = {
+    Kind.PRECONDITION: _condition,
+    Kind.NEGATIVE_PRECONDITION: _condition,
+    Kind.ADD_EFFECT: _effect,
+    Kind.DELETE_EFFECT: _effect,
+    Kind.INIT: _init,
+    Kind.GOAL: _goal,
+}
 _ORDER = {
     Kind.GOAL: 0,
     Kind.INIT: 1,

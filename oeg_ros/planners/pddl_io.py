@@ -11,9 +11,11 @@ import re
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from oeg_ros.core.comments import predicate_comments
 from oeg_ros.core.errors import ModelError, UsageError
 from oeg_ros.core.model import AT_END, AT_START, OVER_ALL, ActionSchema, Atom, Model, State, Step, durative_action
 from oeg_ros.core.oracle import PlanResult, Status
@@ -61,9 +63,30 @@ def load_model(domain: str | os.PathLike[str], problem: str | os.PathLike[str]) 
     except Exception as err:  # noqa: BLE001
         raise ModelError(f"cannot parse PDDL problem: {_one_line(err)}", context=str(ppath)) from err
     try:
-        return _from_up(up_problem, source=f"{dpath} + {ppath}", domain=domain_name)
+        model = _from_up(up_problem, source=f"{dpath} + {ppath}", domain=domain_name)
     except ModelError as err:
         raise err.with_context(f"{dpath} + {ppath}") from None
+    return replace(model, comments=tuple(sorted(predicate_comments(domain_text).items())))
+
+
+def load_domain(domain: str | os.PathLike[str]) -> Model:
+    """Read a PDDL domain alone (no objects, no init): enough for its lexicon (``oeg phrases``)."""
+    from unified_planning.io import PDDLReader
+
+    _up()
+    dpath = Path(domain)
+    if not dpath.is_file():
+        raise ModelError("domain file not found", context=str(dpath))
+    text = _read_text(dpath)
+    _reject_unsupported(text, dpath)
+    try:
+        up_problem = PDDLReader().parse_problem_string(text, None)
+        model = _from_up(up_problem, source=str(dpath), domain=up_problem.name)
+    except ModelError as err:
+        raise err.with_context(str(dpath)) from None
+    except Exception as err:  # noqa: BLE001 - the reader raises many kinds
+        raise ModelError(f"cannot parse PDDL domain: {_one_line(err)}", context=str(dpath)) from err
+    return replace(model, comments=tuple(sorted(predicate_comments(text).items())))
 
 
 # PlanSys2's domains declare an empty ``(:functions )`` section, which the UP
