@@ -131,6 +131,32 @@ def test_the_printed_lexicon_loaded_back_says_the_same_sentences(name: str, tmp_
     assert sentences(m, Narrator(m, Phrases.load(path))) == sentences(m, Narrator(m))
 
 
+def test_oeg_phrases_prints_the_lexicon_as_a_phrase_file_that_reads_back_the_same(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    from oeg_ros.tools.cli import main
+
+    assert main(["phrases", "--domain", str(DATA / "driverlog" / "domain.pddl")]) == 0
+    out = capsys.readouterr().out
+    assert '  drive-truck: drive {?truck} from {?loc-from} to {?loc-to} with {?driver}' in out
+    assert "  driving: '{0} is driving {1}'" in out
+    path = tmp_path / "driverlog.yaml"
+    path.write_text(out.replace("'{0} is driving {1}'", "'{0} is at the wheel of {1}'"))
+    m = model("driverlog")
+    corrected = Narrator(m, Phrases.load(path))
+    assert corrected.statement(("driving", "driver1", "truck1"), form=Form.NO_LONGER) == (
+        "driver1 is no longer at the wheel of truck1")
+    path.write_text(out)
+    assert sentences(m, Narrator(m, Phrases.load(path))) == sentences(m, Narrator(m))
+
+
+def test_oeg_phrases_on_a_missing_domain_is_bad_input(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    from oeg_ros.core.errors import Exit
+    from oeg_ros.tools.cli import main
+
+    assert main(["phrases", "--domain", str(tmp_path / "absent.pddl")]) == Exit.BAD_MODEL
+    assert "absent.pddl" in capsys.readouterr().err
+
+
 WORD_FOR_WORD = {
     "driverlog": [
         (("at", "truck1", "s0"), None, "truck1 is at s0"),

@@ -1,4 +1,4 @@
-"""The ``oeg`` command: explain, features, plan, bench, report, demo, replay."""
+"""The ``oeg`` command: explain, features, plan, phrases, bench, report, demo, replay."""
 
 from __future__ import annotations
 
@@ -104,6 +104,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return Exit.OK
 
 
+def cmd_phrases(args: argparse.Namespace) -> int:
+    from oeg_ros.core.lexicon import infer
+    from oeg_ros.planners.pddl_io import load_domain
+
+    model = load_domain(args.domain)
+    print(infer(model).to_yaml(args.domain), end="")
+    return Exit.OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="oeg", description="Online explanation generation (model reconciliation)")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -134,6 +143,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--json", action="store_true")
     add_planner_args(pl)
     pl.set_defaults(func=cmd_plan)
+
+    ph = sub.add_parser("phrases", help="print the phrases inferred from a domain as a phrase file, to correct")
+    ph.add_argument("--domain", required=True, help="PDDL domain")
+    ph.set_defaults(func=cmd_phrases)
 
     from oeg_ros.tools import bench, demo, replay, report, soak
 
