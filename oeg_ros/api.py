@@ -209,3 +209,20 @@ def transcript(data: dict[str, Any]) -> str:
 
 def load_phrases(path: PathLike | None) -> Phrases:
     return Phrases.load(path)
+
+
+def phrases_for(robot_domain: PathLike, phrases: str) -> Phrases:
+    """The nodes' ``phrases`` parameter: a file, empty (the inferred lexicon alone) or ``auto``.
+
+    ``auto`` is the demo's phrase file on the demo robot models, else nothing.
+    """
+    if phrases == "auto":
+        from pathlib import Path
+
+        from oeg_ros.resources import demo_dir
+
+        d = demo_dir()
+        demos = [(d / f).resolve() for f in ("demo_robot_domain.pddl", "demo_temporal_robot_domain.pddl")]
+        demo = Path(robot_domain).resolve() in demos
+        phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
+    return Phrases.load(phrases or None)

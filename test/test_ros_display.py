@@ -87,6 +87,16 @@ def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
         running = next(i for i, e in enumerate(log) if e["type"] == "step" and e["index"] == index
                        and e["status"] == "EXECUTING")
         assert shown < running, f"step {index} was marked running before its explanation was shown"
+    # Every step in words, its PDDL on the detail line and as the tooltip.
+    shown = [(browser.find_element(By.CSS_SELECTOR, f"#step-{i} .words").text,
+              browser.find_element(By.CSS_SELECTOR, f"#step-{i} .pddl").text) for i in range(6)]
+    assert shown == [("calibrate cam0 at w0", "(calibrate rover0 cam0 w0)"),
+                     ("move rover0 from w0 to w1", "(move rover0 w0 w1)"),
+                     ("take image with rover0 and cam0 at w1", "(take_image rover0 cam0 w1)"),
+                     ("move rover0 from w1 to w0", "(move rover0 w1 w0)"),
+                     ("communicate w1 with rover0 at w0", "(communicate rover0 w1 w0)"),
+                     ("report that I am done", "")], shown
+    assert browser.find_element(By.CSS_SELECTOR, "#step-3 .text").get_attribute("title") == "(move rover0 w1 w0)"
     history = browser.find_element(By.ID, "history").text
     assert "step 3:" in history and "surprised" not in history
     assert "explained" in browser.find_element(By.ID, "step-3").text
@@ -179,6 +189,7 @@ def test_display_node_in_process_shows_the_topics_and_publishes_questions(tmp_pa
                 return json.loads(resp.read())
 
         rec.spin_until(lambda: state()["plan_id"] == "r-1", 30, "the plan on the page")
+        assert [s["text"] for s in state()["steps"]] == ["go a b", "report that I am done"]
         assert state()["status"] == {}, "a step that says it was explained waits for its explanation"
         rec.publish("/explanation", messages.encode("explanation", {
             "plan_id": "r-1", "step": step, "changes": [{"kind": "init", "action": None, "atom": "(at a)",

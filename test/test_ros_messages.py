@@ -58,6 +58,15 @@ def test_what_the_nodes_send_round_trips_through_its_schema(schema: str) -> None
         assert messages.decode(schema, messages.encode(schema, payload)) == payload
 
 
+def test_a_plan_can_carry_each_step_in_words() -> None:
+    steps = (Step("navigate", ("rover0", "waypoint3", "waypoint4")),)
+    payload = messages.plan_payload("a1b2c3d4-1", steps, 1, words=lambda s: f"drive from {s.args[1]} to {s.args[2]}")
+    back = messages.decode("plan", messages.encode("plan", payload))
+    assert back["steps"] == [{"index": 0, "action": "navigate", "args": ["rover0", "waypoint3", "waypoint4"],
+                              "text": "drive from waypoint3 to waypoint4"}]
+    assert messages.plan_from_payload(back)[2] == steps
+
+
 def test_changes_on_the_wire_are_the_semantics_json_form() -> None:
     payload = samples()["explanation"][0]
     assert payload["changes"] == [CHANGE]

@@ -52,6 +52,15 @@ EXPL = {"plan_id": "r-1", "step": STEP, "changes": [], "sentence": "Before I go:
         "minimal": True}
 
 
+def test_every_step_is_shown_in_words_with_its_pddl_kept_for_the_detail_line() -> None:
+    d = DisplayState()
+    worded = {**PLAN, "steps": [{**STEP, "text": "go from a to b"}, {"index": 1, "action": "pick-up", "args": ["k1"]}]}
+    event = d.ingest("/plan", worded)[0]
+    assert [s["text"] for s in event["steps"]] == ["go from a to b", "pick up k1", "report that I am done"]
+    assert [(s["action"], s["args"]) for s in d.snapshot()["steps"]] == [("go", ["a", "b"]), ("pick-up", ["k1"]),
+                                                                         (None, [])]
+
+
 def test_a_running_step_is_held_until_its_explanation_is_shown() -> None:
     d = DisplayState()
     d.ingest("/plan", PLAN)

@@ -1,5 +1,9 @@
 """What the live display shows, built from the topics' payloads (no ROS, no web server).
 
+Each step of the plan carries ``text``, the step in words (what the
+narration calls it), and keeps its PDDL ``action`` and ``args`` for the
+page's detail line.
+
 The display node hands every payload it receives to :meth:`DisplayState.ingest`,
 which returns the events to push to the browsers (in order) and keeps a
 snapshot for a browser that connects late. It owns one guarantee of its
@@ -20,12 +24,20 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from oeg_ros.core.narration import words
 from oeg_ros.protocol.messages import is_answer
 
 HISTORY = 500
 """Explanations, answers and verdicts kept for late-joining browsers."""
 
 Event = dict[str, Any]
+
+
+def step_words(step: dict[str, Any]) -> str:
+    """A step in words: the ``text`` /plan gives it (the robot's narrator), else its name and objects as words."""
+    if step.get("text"):
+        return str(step["text"])
+    return " ".join([words(step["action"]), *step["args"]])
 
 
 class DisplayState:
@@ -62,7 +74,8 @@ class DisplayState:
 
     def _plan(self, p: dict[str, Any]) -> Event:
         self.plan_id = p["plan_id"]
-        self.steps = [dict(s) for s in p["steps"]] + [{"index": len(p["steps"]), "action": None, "args": []}]
+        end: dict[str, Any] = {"index": len(p["steps"]), "action": None, "args": [], "text": "report that I am done"}
+        self.steps = [dict(s, text=step_words(s)) for s in p["steps"]] + [end]
         self.status, self.verdicts = {}, {}
         self.explained = {k: v for k, v in self.explained.items() if k[0] == self.plan_id}
         self._held = [(t, e) for t, e in self._held if e["plan_id"] == self.plan_id]

@@ -227,10 +227,12 @@ def plan_payload(
     prefix: Sequence[Step] = (),
     replaces: str | None = None,
     reason: str = "",
+    words: Callable[[Step], str] | None = None,
 ) -> dict[str, Any]:
+    """The /plan message; with ``words`` (a narrator's action_phrase) each step says itself in words too."""
     payload: dict[str, Any] = {
         "plan_id": plan_id,
-        "steps": [step_json(i, s) for i, s in enumerate(steps)],
+        "steps": [dict(step_json(i, s), **({"text": words(s)[:1000]} if words else {})) for i, s in enumerate(steps)],
         "cost": cost,
         "prefix": [{"action": s.action, "args": list(s.args)} for s in prefix],
         "replaces": replaces,

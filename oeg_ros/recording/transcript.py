@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
+from oeg_ros.core.model import Step
 from oeg_ros.human.observer import prediction_line, summary_line
 from oeg_ros.protocol.messages import is_answer, step_from_json
 
@@ -27,8 +28,19 @@ def note_line(note: Mapping[str, Any]) -> str:
     return f"  >> {note['sentence']}{tag}"
 
 
-def step_line(index: int, text: str, verdict: bool | None) -> str:
-    return f"  {index:>3}. {text:<48} human: {VERDICTS[verdict]}"
+def step_line(index: int, text: str, verdict: bool | None, pddl: str = "") -> str:
+    """One executed step: its words (and, when they differ, its PDDL) and the human's verdict."""
+    shown = f"{text}  {pddl}" if pddl and pddl != text else text
+    return f"  {index:>3}. {shown:<48} human: {VERDICTS[verdict]}"
+
+
+def step_text(plan: Mapping[str, Any], index: int, step: Step | None) -> tuple[str, str]:
+    """(words, PDDL) of step ``index`` of a /plan payload; the end of the plan is "done"."""
+    if step is None:
+        return "done", ""
+    items = plan.get("steps", ())
+    said = items[index].get("text", "") if index < len(items) else ""
+    return (said or step.text()), step.text()
 
 
 def failed_line(index: int, message: str) -> str:
@@ -96,7 +108,7 @@ def replay(events: Iterable[tuple[str, Mapping[str, Any]]]) -> Iterator[str]:
             if p["status"] == "EXECUTING":
                 yield from tell([k for k in notes if k[0] == plan_id and k[1] <= index])
                 step = step_from_json(p["step"])
-                text = step.text() if step is not None else "done"
-                yield step_line(index, text, verdicts.get((plan_id, index)))
+                text, pddl = step_text(plans.get(plan_id, {}), index, step)
+                yield step_line(index, text, verdicts.get((plan_id, index)), pddl)
             elif p["status"] == "FAILED":
                 yield failed_line(index, p.get("message", ""))

@@ -22,6 +22,7 @@ from typing import Any
 from oeg_ros import api
 from oeg_ros.core.errors import MessageError, UsageError
 from oeg_ros.core.model import Step, read_plan
+from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.planners.pddl_io import PLANNERS
 from oeg_ros.protocol import messages
@@ -69,11 +70,14 @@ class RoverExecutor(JsonNode):
         self.min_subscribers = self.param("min_subscribers", 0, "start once /plan_step has this many subscribers")
         self.discovery_timeout = self.param("discovery_timeout_s", 30.0, "longest wait for those subscribers")
         timeline = self.param("timeline_file", "", "append every step event here as JSON lines (empty: off)")
+        phrases = self.param("phrases", "auto", "YAML narration phrases for the steps' words on /plan; empty: the "
+                             "lexicon inferred from the domain; auto: the demo's phrases on the demo robot model")
         if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
             raise UsageError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
         if self.fail_every < 0 or self.missions < 1:
             raise UsageError("fail_every must be >= 0 and missions >= 1")
         self.robot = api.load_pair(dom, prob)[0]
+        self.narrator = Narrator(self.robot, api.phrases_for(dom, phrases))
         self.oracle = self._given_oracle or api.make_oracle(planner, timeout)
         given = read_plan(plan_file) if plan_file else None
         self.steps, self.cost = api.robot_plan(self.oracle, self.robot, given)
@@ -232,7 +236,8 @@ class RoverExecutor(JsonNode):
                 self.receipts.new_plan(plan_id, len(steps))
                 self.diag.set_count("evicted", self.receipts.evicted)
             self._mark("plan", plan_id)
-            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason))
+            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason,
+                                                words=self.narrator.action_phrase))
             self.get_logger().info(f"plan {plan_id}: {len(steps)} steps, cost {cost}")
             failed_at = None
             for index in range(len(steps) + 1):

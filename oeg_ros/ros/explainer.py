@@ -17,7 +17,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -238,12 +237,8 @@ def session_from_params(
                          "auto: the demo's phrases on the demo robot model, else generic")
     if mode not in MODES:
         raise UsageError(f"explicability must be one of {', '.join(MODES)}, not {mode!r}")
-    if phrases == "auto":
-        demos = [(d / f).resolve() for f in ("demo_robot_domain.pddl", "demo_temporal_robot_domain.pddl")]
-        demo = Path(rd).resolve() in demos
-        phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
     robot, human = api.load_pair(rd, rp, hd, hp or None)
-    narrator = Narrator(robot, api.load_phrases(phrases or None))
+    narrator = Narrator(robot, api.phrases_for(rd, phrases))
     session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator, log=log,
                       follow=follow)
     node.get_logger().info(f"strategy {strategy} ({mode}); {len(session.delta)} differences between models")

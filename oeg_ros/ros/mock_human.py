@@ -103,7 +103,8 @@ class MockHuman(JsonNode):
             self._count_evicted()
         # Only what a transcript line needs, for the plans still offered.
         self._plans = {k: v for k, v in self._plans.items() if k in self.observer.offered}
-        self._plans[plan_id] = {"cost": payload["cost"], "reason": payload.get("reason", "")}
+        self._plans[plan_id] = {"cost": payload["cost"], "reason": payload.get("reason", ""),
+                                "steps": [{"text": s.get("text", "")} for s in payload["steps"]]}
 
     def _count_evicted(self) -> None:
         self.diag.set_count("evicted", self.observer.evicted)
@@ -136,7 +137,7 @@ class MockHuman(JsonNode):
         was = obs.plan_id
         notes = obs.switch(plan_id)
         if obs.plan_id != was:
-            self.say(transcript.plan_line(plan_id, len(obs.steps), self._plans.pop(plan_id, {})))
+            self.say(transcript.plan_line(plan_id, len(obs.steps), self._plans.get(plan_id, {})))
         self._tell(notes)
         step = obs.step(index)
         if status == "EXECUTING":
@@ -160,7 +161,8 @@ class MockHuman(JsonNode):
                 except PlannerError as err:
                     obs.could_not_predict()
                     self.get_logger().warning(f"cannot predict the plan at step {index}: {err}")
-            self.say(transcript.step_line(index, step.text() if step is not None else "done", verdict))
+            text, pddl = transcript.step_text(self._plans.get(plan_id, {}), index, step)
+            self.say(transcript.step_line(index, text, verdict, pddl))
         elif status == "FAILED":
             self.say(transcript.failed_line(index, payload.get("message", "")))
         elif status == "SUCCEEDED" and step is None:

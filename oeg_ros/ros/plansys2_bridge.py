@@ -113,7 +113,8 @@ class Plansys2Bridge(JsonNode):
         except PlanError:
             cost = 0  # the session says why the plan does not fit M^R
         self.pub_plan(messages.plan_payload(new.plan_id, new.steps, cost, new.prefix, self._last_plan,
-                                            "a new executing_plan" if self._last_plan else ""))
+                                            "a new executing_plan" if self._last_plan else "",
+                                            words=s.narrator.action_phrase))
         self._last_plan = new.plan_id
         self.get_logger().info(f"PlanSys2 plan {new.plan_id}: {len(new.steps)} steps after {len(new.prefix)} executed")
         s.start_plan(new.plan_id, new.prefix, new.steps)

@@ -148,7 +148,7 @@ def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, li
     out["rover_executor"] = node_command("rover_executor") + ros_args(
         {**models, **planning, "step_duration_s": float(args.step_duration), "fail_at_step": args.fail_at_step,
          "clearance_timeout_s": float(args.clearance_timeout), "min_subscribers": len(out),
-         "timeline_file": timeline["rover_executor"]})
+         "timeline_file": timeline["rover_executor"], "phrases": "auto" if args.phrases is None else args.phrases})
     return out
 
 

@@ -12,8 +12,13 @@ function el(tag, cls, text) {
   return e;
 }
 
+// A step in words (display_state.py gives each its text); its PDDL is the detail line and the tooltip.
 function stepText(s) {
-  return s.action === null ? "(done)" : "(" + [s.action].concat(s.args).join(" ") + ")";
+  return s.text || (s.action === null ? "report that I am done" : [s.action].concat(s.args).join(" "));
+}
+
+function stepPddl(s) {
+  return s.action === null ? "" : "(" + [s.action].concat(s.args).join(" ") + ")";
 }
 
 // The timeline is built once per plan; later events only update a step's marks, so a
@@ -28,7 +33,10 @@ function buildTimeline() {
     li.dataset.index = s.index;
     const why = el("button", "why", "Why?");
     why.addEventListener("click", () => ask(s.index));
-    li.append(el("span", "num", String(s.index)), el("span", "text", stepText(s)), el("span", "marks"), why);
+    const text = el("span", "text");
+    text.append(el("span", "words", stepText(s)), el("span", "pddl", stepPddl(s)));
+    text.title = stepPddl(s);
+    li.append(el("span", "num", String(s.index)), text, el("span", "marks"), why);
     ol.append(li);
     updateStep(s.index);
   }
