@@ -141,6 +141,27 @@ def test_demo_tells_the_story_end_to_end_and_shows_where_the_robot_waited(tmp_pa
     assert any(e["node"] == "explainer" and e["event"] == "work" and e["planner_calls"] for e in events)
 
 
+def test_demo_on_a_foreign_domain_narrates_it_in_words_end_to_end(tmp_path: Path) -> None:
+    # IPC driverlog, and a person who thinks a truck drives without a driver (no phrase file).
+    ipc = Path(__file__).resolve().parent / "data" / "ipc" / "driverlog"
+    text = (ipc / "domain.pddl").read_text()
+    needs_driver = "(at ?truck ?loc-from)\n   (driving ?driver ?truck) (link"
+    assert needs_driver in text
+    human = tmp_path / "driverlog-human.pddl"
+    human.write_text(text.replace(needs_driver, "(at ?truck ?loc-from)\n   (link"))
+    env = ros_env(tmp_path / "ros_log", domain_id())
+    res = subprocess.run([*oeg_command(), "demo", "--robot-domain", str(ipc / "domain.pddl"), "--robot-problem",
+                          str(ipc / "pfile1.pddl"), "--human-domain", str(human), "--step-duration", "0",
+                          "--domain-id", env["ROS_DOMAIN_ID"]], env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    out = res.stdout.splitlines()
+    assert "  >> Before I walk driver1 from s1 to p1-0: I can only drive truck1 with driver1 when driver1 is " \
+           "driving truck1." in out, res.stdout
+    # Each step in words, then its PDDL.
+    assert any(re.match(r"\s+5\. drive truck1 from s0 to s1 with driver1  \(drive-truck truck1 s0 s1 driver1\) "
+                        r"+human: as expected$", line) for line in out), res.stdout
+
+
 @pytest.mark.parametrize("case", ["demo-oeg", "tiny-oeg-minimal"])
 def test_the_nodes_explain_exactly_what_oeg_explain_json_says(world: Any, case: str) -> None:
     nodes, rec, files = world
