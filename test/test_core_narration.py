@@ -176,3 +176,7 @@ def test_a_phrase_file_statement_gets_every_form_a_change_needs(tmp_path: Path) 
     was = Change(Feature(Kind.INIT, None, ("have_image", "rover0", "objective1", "high_res")), "remove")
     assert "after this, rover0 no longer holds an image of objective1." in n.sentence([gone], SHOT)
     assert "at the start, rover0 did not hold an image of objective1." in n.sentence([was], SHOT)
+
+
+def test_a_step_the_model_does_not_know_reads_as_its_name_and_objects() -> None:
+    assert Narrator(MODEL).action_phrase(Step("look_around", ("rover0",))) == "look around rover0"

@@ -24,8 +24,8 @@ def cleared(pair: tuple[Any, Any], upto: int) -> Session:  # noqa: F811
 def test_past_step_answer_gives_the_changes_that_made_it_explicable(pair: tuple[Any, Any]) -> None:  # noqa: F811
     a = answer(cleared(pair, 5), "run-1", 3)
     assert a.about is About.EXPLAINED and a.changes == (BASE,)
-    assert a.sentence.startswith("Why move rover0, w1 and w0? I told you before it: ")
-    assert "base" in a.sentence
+    assert a.sentence == ("Why move rover0 from w1 to w0? I told you before it: I can only communicate w1 at w0 when "
+                          "w0 is a base.")
     payload = a.payload()
     messages.validate("explanation", payload)
     assert messages.is_answer(payload) and payload["step"]["index"] == 3

@@ -118,8 +118,13 @@ class Narrator:
 
     # -- naming actions ------------------------------------------------------------
     def action_phrase(self, step: Step) -> str:
-        """Name a ground step in words: "drive truck1 from s0 to s1 with driver1"."""
-        schema = self.model.action(step.action)
+        """Name a ground step in words: "drive truck1 from s0 to s1 with driver1".
+
+        A step the model does not know (a foreign executor's plan) reads as its name and objects in words.
+        """
+        schema = self.model.action_map.get(step.action)
+        if schema is None or len(schema.params) != len(step.args):
+            return " ".join([words(step.action), *step.args])
         binding = {p: a for (p, _), a in zip(schema.params, step.args)}
         template = self.actions.get(step.action) or words(step.action)
         return _SLOT.sub(lambda m: binding.get(m.group(1)) or article(self.noun(step.action, m.group(1))), template)
