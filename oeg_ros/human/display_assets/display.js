@@ -65,7 +65,10 @@ function addHistory(ev) {
   let li;
   if (ev.type === "explanation") li = el("li", "explanation-entry", "step " + ev.index + ": " + ev.sentence);
   else if (ev.type === "answer") li = el("li", "answer-entry", "Why? step " + ev.index + ": " + ev.sentence);
-  else if (ev.type === "verdict" && ev.explicable === false) li = el("li", "surprise", "step " + ev.index + " surprised the human");
+  else if (ev.type === "verdict" && ev.explicable === false) {
+    const s = ev.plan_id === state.planId ? state.steps.find((x) => x.index === ev.index) : undefined;
+    li = el("li", "surprise", "step " + ev.index + (s ? " (" + stepText(s) + ")" : "") + " surprised the human");
+  }
   if (li) ol.prepend(li);
 }
 
