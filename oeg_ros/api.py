@@ -164,7 +164,7 @@ def result_json(result: Result, narrator: Narrator, oracle: Oracle, wall_s: floa
     return {
         "strategy": result.strategy,
         "explicability": result.mode.value,
-        "plan": [s.to_json(i) for i, s in enumerate(plan)],
+        "plan": [dict(s.to_json(i), text=narrator.action_phrase(s)) for i, s in enumerate(plan)],
         "plan_cost": result.plan_cost,
         "explanations": [
             {
@@ -194,7 +194,8 @@ def transcript(data: dict[str, Any]) -> str:
         e = by_step.get(st["index"])
         if e is not None:
             lines.append(f"  >> {e['text']}")
-        lines.append(f"  {st['index']:>3}. ({' '.join([st['action'], *st['args']])})")
+        pddl = f"({' '.join([st['action'], *st['args']])})"
+        lines.append(f"  {st['index']:>3}. {st['text']}  {pddl}" if st.get("text") else f"  {st['index']:>3}. {pddl}")
     end = by_step.get(len(data["plan"]))
     if end is not None:
         lines.append(f"  >> {end['text']}")

@@ -56,7 +56,8 @@ def test_explain_json_prints_exactly_one_object_with_the_documented_keys(scenari
     assert isinstance(data, dict)
     assert {"strategy", "plan", "plan_cost", "explanations", "total_features", "stats"} <= set(data)
     assert data["strategy"] == "oeg"
-    assert data["plan"] == [{"index": 0, "action": "long1", "args": []}, {"index": 1, "action": "long2", "args": []}]
+    assert data["plan"] == [{"index": 0, "action": "long1", "args": [], "text": "long1"},
+                            {"index": 1, "action": "long2", "args": [], "text": "long2"}]
     assert data["plan_cost"] == 2
     for e in data["explanations"]:
         assert set(e) == {"step", "features", "text"}

@@ -178,5 +178,11 @@ def test_a_phrase_file_statement_gets_every_form_a_change_needs(tmp_path: Path) 
     assert "at the start, rover0 did not hold an image of objective1." in n.sentence([was], SHOT)
 
 
+def test_a_slot_inside_a_word_of_a_phrase_is_filled_too() -> None:
+    n = Narrator(MODEL, Phrases(actions={"take_image": "shoot {?o}'s picture with {?i}"}))
+    assert n.sentence([CALIBRATED], DRIVE).endswith(": I can only shoot an objective's picture with a camera when "
+                                                    "the camera is calibrated to rover0.")
+
+
 def test_a_step_the_model_does_not_know_reads_as_its_name_and_objects() -> None:
     assert Narrator(MODEL).action_phrase(Step("look_around", ("rover0",))) == "look around rover0"

@@ -143,7 +143,8 @@ class Narrator:
                 continue
             names = [binding.get(p) or article(self.noun(action, p)) for p in keep]
             parts.append(" ".join(x for x in (lead, listing(names) if names else "") if x))
-        return " ".join(parts)
+        # A slot inside a word of a hand-written phrase ("{?o}'s image") is filled where it stands.
+        return _SLOT.sub(lambda m: binding.get(m.group(1)) or article(self.noun(action, m.group(1))), " ".join(parts))
 
     def _binding(self, action: str, step: Step | None, plan: Sequence[Step] = ()) -> dict[str, str]:
         schema = self.model.action(action)
