@@ -174,10 +174,11 @@ WORD_FOR_WORD = {
                 "rover0 can traverse from waypoint1 to waypoint2"),
                (("have_soil_analysis", "rover0", "waypoint2"), Form.NOT_NECESSARILY,
                 "rover0 does not necessarily have the soil analysis of waypoint2")],
-    "ferry": [(("empty-ferry",), None, "my ferry is empty"), (("at-ferry", "l1"), None, "the ferry is at l1"),
+    "ferry": [(("empty-ferry",), None, "the ferry is empty"), (("at-ferry", "l1"), None, "the ferry is at l1"),
               (("not-eq", "l1", "l2"), None, "l1 is not equal to l2")],
     "gripper": [(("at-robby", "rooma"), None, "robby is at rooma"),
-                (("free", "left"), Form.STILL, "left is still free")],
+                (("free", "left"), Form.STILL, "left is still free"),
+                (("carry", "ball1", "left"), None, "ball1 is carried by left")],
     "logistics98": [(("in-city", "pos1", "cit1"), None, "pos1 is in cit1")],
     # miconic writes what its predicates mean beside them: ";; ?floor2 is located above of ?floor1".
     "miconic": [(("above", "f0", "f1"), None, "f1 is located above of f0"),

@@ -152,4 +152,4 @@ def test_ferry_says_the_ferry_must_be_empty(explained: dict[str, Any]) -> None:
     _, ferry = explained["ferry"]
     text = ferry["explanations"][0]["text"]
     # The 0-ary empty-ferry: no car of the plan is the one to board, so the car stays a noun.
-    assert text.endswith(": I can only board a car when my ferry is empty."), text
+    assert text.endswith(": I can only board a car when the ferry is empty."), text

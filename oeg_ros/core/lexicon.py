@@ -170,7 +170,9 @@ class _Inference:
         state = [w for w, c in zip(words, classes) if c in (Word.ADJECTIVE, Word.PARTICIPLE) or w == "not"]
         nouns = [w for w in words if w not in state]
         if state and nouns:
-            return f"my {' '.join(nouns)} is {' '.join(state)}"  # handempty: my hand is empty
+            # (handempty): my hand is empty; (empty-ferry) in the ferry domain: the robot is the ferry.
+            own = "the" if set(nouns) & set(tokens(self.model.domain)) else "my"
+            return f"{own} {' '.join(nouns)} is {' '.join(state)}"
         return f"I am {' '.join(words)}"  # (done): I am done
 
     def _unary(self, name: str, words: list[str], classes: list[Word]) -> str:
@@ -236,10 +238,17 @@ class _Inference:
             return f"{{0}} {words[0]} " + " and ".join(slots[1:])  # (supports ?i ?m)
         if n == 2 and nouns[0] and nouns[0] == nouns[1]:
             return f"there is {article(' '.join(words))} from {{0}} to {{1}}"  # (link ?x ?y)
+        if (head is Word.VERB or _is_verb(words[0])) and len(words) == 1 and n == 2 and self._carried(nouns):
+            return f"{{0}} is {inflect_verb(words[0], 'VBN')} by {{1}}"  # (carry ?ball ?gripper): carried by
         if head is Word.VERB and len(words) == 1:
             return f"{{0}} {_third(words[0])} " + " and ".join(slots[1:])
         owners = " and ".join(slots[:-1])
         return f"the {' '.join(words)} of {owners} is {slots[-1]}"  # (fuel-level ?a ?l)
+
+    def _carried(self, nouns: list[set[str]]) -> bool:
+        """Whether the first argument is a thing that is somewhere ("at") and the second never is."""
+        located = set().union(*(ns[0] for p, ns in self.arg_nouns.items() if tokens(p) == ("at",) and ns))
+        return bool(nouns[0] & located) and not nouns[1] & located
 
     def _objects(self, slots: list[str], nouns: list[set[str]]) -> str:
         if len(slots) == 2 and nouns[0] and nouns[0] == nouns[1]:
