@@ -19,6 +19,7 @@ rover_executor:
     min_subscribers: 0          # start once /plan_step and /plan have this many subscribers ...
     discovery_timeout_s: 30.0   # ... or after this long
     timeline_file: ""           # append every step event as JSON lines (oeg demo --timeline); "": off
+    phrases: auto               # the steps' words on /plan (docs/lexicon.md); auto as the explainer's
     autostart: true             # configure and activate at once (false: wait for a lifecycle manager)
 
 explainer:
@@ -28,7 +29,7 @@ explainer:
     explicability: tie-robust   # tie-robust or plan (docs/semantics.md)
     planner: symk
     planner_timeout_s: 60.0     # on a timeout the step is cleared with a fallback explanation
-    phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
+    phrases: auto               # narration phrases; auto: the demo's on the demo model; "": the inferred lexicon
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any (README)
     timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
 
