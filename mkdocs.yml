@@ -20,6 +20,7 @@ nav:
   - Running beside PlanSys2: plansys2.md
   - What the executor does, in words: events.md
   - Semantics: semantics.md
+  - Narration on any domain: lexicon.md
   - Asking the robot: questions.md
   - The human study: study.md
   - Benchmarks and the paper: benchmarks.md
@@ -31,6 +32,7 @@ nav:
 # folder's README are pages the others link to, outside the nav.
 not_in_nav: |
   /bench/README.md
+  /bench/tuning.md
   /results/
   /study-simulated/
 

@@ -124,8 +124,8 @@ def test_foil_whose_precondition_fails_is_impossible_and_names_what_the_person_d
         {"kind": "precondition", "action": "unlock", "atom": "(has ?k)", "change": "add"}]
     check_against_reference(p, p.plan, 0, foil, got)
     text = why_not(Narrator(p.robot), p.plan, got, unit=True)
-    assert text.startswith("Why not unlock k1 and d1? I cannot do that then, because it is not true that")
-    assert "You may think I can, but I can only unlock with k1 when" in text
+    assert text.startswith("Why not unlock d1 with k1? I cannot do that then, because it is not true that I have k1.")
+    assert "You may think I can, but I can only unlock d1 with k1 when I have k1." in text
 
 
 def test_impossible_foil_the_person_already_knows_is_impossible_needs_no_change(scenario: Any,
@@ -361,4 +361,4 @@ def test_why_report_done_says_the_goals_hold(scenario: Any) -> None:
     assert c.links(len(p.plan)) == () and purpose(Narrator(p.robot), p.plan, (), (), len(p.plan)) == (
         "Every one of my goals holds now.")
     assert purpose(Narrator(p.robot), p.plan, c.chain(2), c.links(2), 2) == (
-        "I do it so that charged holds, which I need to enter d1; after that, inside holds, which is one of my goals.")
+        "I do it so that I am charged, which I need to enter d1; after that, I am inside, which is one of my goals.")

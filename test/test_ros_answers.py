@@ -26,9 +26,8 @@ def cleared(pair: tuple[Any, Any], upto: int) -> Session:  # noqa: F811
 def test_past_step_answer_gives_the_changes_that_made_it_explicable(pair: tuple[Any, Any]) -> None:  # noqa: F811
     a = answer(cleared(pair, 5), "run-1", 3)
     assert a.about is About.EXPLAINED and a.changes == (BASE,)
-    assert a.sentence.startswith("Why move rover0, w1 and w0? I do it so that ")
-    assert "I told you before it: " in a.sentence
-    assert "base" in a.sentence
+    assert a.sentence.startswith("Why move rover0 from w1 to w0? I do it so that ")
+    assert "I told you before it: I can only communicate w1 at w0 when w0 is a base." in a.sentence
     payload = a.payload()
     messages.validate("explanation", payload)
     assert messages.is_answer(payload) and payload["step"]["index"] == 3
@@ -91,7 +90,7 @@ def test_future_step_the_scan_has_not_decided_yet_is_unknown(pair: tuple[Any, An
 def test_why_says_what_the_step_is_for_with_its_causal_links(pair: tuple[Any, Any]) -> None:  # noqa: F811
     a = answer(cleared(pair, 2), "run-1", 1)  # move to w1: at w1 is what take_image and communicate need there
     assert a.result["enables"] == [{"atom": "(at rover0 w1)", "step": 2}, {"atom": "(at rover0 w1)", "step": 3}]
-    assert "which I need to take image rover0, cam0 and w1" in a.sentence and "one of my goals" in a.sentence
+    assert "which I need to take image with rover0 and cam0 at w1" in a.sentence and "one of my goals" in a.sentence
     payload = a.payload()
     messages.validate("explanation", payload)
     assert payload["question"] == "why" and payload["result"]["kind"] == "why"
@@ -106,7 +105,7 @@ def test_what_next_lists_the_coming_steps_with_which_will_be_explained(pair: tup
     a = ask(s, Question("run-1", 1, Kind.WHAT_NEXT))
     assert [(st["index"], st["explained"]) for st in a.result["steps"]] == [
         (1, False), (2, False), (3, True), (4, False), (5, False)]
-    assert a.sentence.startswith("What next? I will move rover0, w0 and w1, then ")
+    assert a.sentence.startswith("What next? I will move rover0 from w0 to w1, then ")
     assert "1 of them will come with an explanation" in a.sentence
     messages.validate("explanation", a.payload())
 
@@ -116,12 +115,15 @@ def test_why_not_tells_the_difference_that_makes_the_foil_impossible_and_records
     s = cleared(pair, 1)  # the person knows calibrating matters, not that sending needs the base
     foil = Step("communicate", ("rover0", "w1", "w1"))
     menu = ask(s, Question("run-1", 3, Kind.WHY_NOT))
-    assert {"action": "communicate", "args": ["rover0", "w1", "w1"]} in menu.result["options"]
+    assert {"action": "communicate", "args": ["rover0", "w1", "w1"], "text": "communicate w1 with rover0 at w1"} \
+        in menu.result["options"]
     assert {"action": "move", "args": ["rover0", "w1", "w0"]} not in menu.result["options"], "the step itself"
     messages.validate("explanation", menu.payload())
     a = prepare(s, Question("run-1", 3, Kind.WHY_NOT, foil)).run()
     assert a.about == "impossible" and a.told == (BASE,) and a.result["unmet"] == ["(base w1)"]
-    assert a.sentence.startswith("Why not communicate rover0, w1 and w1? I cannot do that then")
+    assert a.sentence == ("Why not communicate w1 with rover0 at w1? I cannot do that then, because it is not true "
+                          "that w1 is a base. You may think I can, but I can only communicate w1 at w1 when w1 is a "
+                          "base.")
     payload = a.payload()
     messages.validate("explanation", payload)
     assert payload["question"] == "why_not" and payload["told"] == [BASE.to_json()]

@@ -87,6 +87,16 @@ def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
         running = next(i for i, e in enumerate(log) if e["type"] == "step" and e["index"] == index
                        and e["status"] == "EXECUTING")
         assert shown < running, f"step {index} was marked running before its explanation was shown"
+    # Every step in words, its PDDL on the detail line and as the tooltip.
+    shown = [(browser.find_element(By.CSS_SELECTOR, f"#step-{i} .words").text,
+              browser.find_element(By.CSS_SELECTOR, f"#step-{i} .pddl").text) for i in range(6)]
+    assert shown == [("calibrate cam0 at w0", "(calibrate rover0 cam0 w0)"),
+                     ("move rover0 from w0 to w1", "(move rover0 w0 w1)"),
+                     ("take image with rover0 and cam0 at w1", "(take_image rover0 cam0 w1)"),
+                     ("move rover0 from w1 to w0", "(move rover0 w1 w0)"),
+                     ("communicate w1 with rover0 at w0", "(communicate rover0 w1 w0)"),
+                     ("report that I am done", "")], shown
+    assert browser.find_element(By.CSS_SELECTOR, "#step-3 .text").get_attribute("title") == "(move rover0 w1 w0)"
     history = browser.find_element(By.ID, "history").text
     assert "step 3:" in history and "surprised" not in history
     assert "explained" in browser.find_element(By.ID, "step-3").text
@@ -141,17 +151,19 @@ def test_browser_asks_why_not_about_an_upcoming_step_from_the_foils_offered_and_
     browser.find_element(By.CSS_SELECTOR, "#step-3 button.why-not").click()
 
     def offered() -> Any:
-        return {b.text: b for b in browser.find_elements(By.CSS_SELECTOR, "#foils-3 button.foil")}
+        # Each foil reads in words; its PDDL is the button's title.
+        return {b.get_attribute("title"): b for b in browser.find_elements(By.CSS_SELECTOR, "#foils-3 button.foil")}
 
     try:
         foils = wait_for(offered, 60, "the foils offered for step 3")
     except AssertionError as err:
         raise AssertionError(f"{err}\n{nodes.log('explainer')[-3000:]}\n{nodes.log('display')}") from None
     assert "(calibrate rover0 cam0 w1)" in foils and "(move rover0 w1 w0)" not in foils, "not the step itself"
+    assert foils["(calibrate rover0 cam0 w1)"].text == "calibrate cam0 at w1", "the foil in words"
     foils["(calibrate rover0 cam0 w1)"].click()
     answer = wait_for(lambda: (t := browser.find_element(By.ID, "answer").text).startswith("Why not") and t, 120,
                       "the answer to Why not…?")
-    assert answer.startswith("Why not calibrate rover0, cam0 and w1? Starting with it, the best I could do takes "
+    assert answer.startswith("Why not calibrate cam0 at w1? Starting with it, the best I could do takes "
                              "3 steps, 1 more than my plan from here (2 steps).")
     assert not browser.find_elements(By.ID, "foils-3"), "the menu closes once a foil is chosen"
     assert "Why not? step 3:" in browser.find_element(By.ID, "history").text
@@ -230,6 +242,7 @@ def test_display_node_in_process_shows_the_topics_and_publishes_questions(tmp_pa
                 return json.loads(resp.read())
 
         rec.spin_until(lambda: state()["plan_id"] == "r-1", 30, "the plan on the page")
+        assert [s["text"] for s in state()["steps"]] == ["go a b", "report that I am done"]
         assert state()["status"] == {}, "a step that says it was explained waits for its explanation"
         rec.publish("/explanation", messages.encode("explanation", {
             "plan_id": "r-1", "step": step, "changes": [{"kind": "init", "action": None, "atom": "(at a)",

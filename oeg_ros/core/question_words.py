@@ -75,7 +75,7 @@ def why_not(narrator: Narrator, plan: Sequence[Step], answer: WhyNot, unit: bool
         because = f", because {_listing(reasons)}" if reasons else ": it can never be done"
         text = f"{lead} I cannot do that then{because}."
         if answer.changes:
-            text += f" You may think I can, but {_said(narrator, answer.changes, plan)}."
+            text += f" You may think I can, but {_said(narrator, answer.changes, plan, answer.foil)}."
     elif verdict is Verdict.COSTLIER:
         mine = _cost(answer.robot_cost, unit)
         if answer.foil_cost is None:
@@ -85,7 +85,7 @@ def why_not(narrator: Narrator, plan: Sequence[Step], answer: WhyNot, unit: bool
             text = (f"{lead} Starting with it, the best I could do takes {_cost(answer.foil_cost, unit)}, "
                     f"{extra} more than my plan from here ({mine}).")
         if answer.changes:
-            text += f" You may not know that {_said(narrator, answer.changes, plan)}."
+            text += f" You may not know that {_said(narrator, answer.changes, plan, answer.foil)}."
         elif answer.status is Status.ANSWERED:
             text += " With what you know, you would find the same."
     elif verdict is Verdict.AS_GOOD:
@@ -101,9 +101,14 @@ def why_not(narrator: Narrator, plan: Sequence[Step], answer: WhyNot, unit: bool
     return text
 
 
-def _said(narrator: Narrator, changes: Sequence[Change], plan: Sequence[Step]) -> str:
-    """Say changes as rules about their actions (no step of the plan precedes a why-not answer)."""
-    text = tail(narrator.sentence(changes, None, plan))
+def _said(narrator: Narrator, changes: Sequence[Change], plan: Sequence[Step], foil: Step) -> str:
+    """Say changes as rules about their actions (no step of the plan precedes a why-not answer).
+
+    A change about the foil's own action is bound to the foil's objects, the
+    one use of that action the person asked about.
+    """
+    uses = [foil, *(s for s in plan if s.action != foil.action)]
+    text = tail(narrator.sentence(changes, None, uses))
     return text[:-1] if text.endswith(".") else text
 
 

@@ -209,7 +209,9 @@ def _options(state: Session, plan_id: str, index: int) -> Answer:
     model = apply_changes(state.human, told_before(state, index))
     step = state.steps[index] if index < len(state.steps) else None
     foils = [f for f in questions.applicable_steps(model, forced_states(model, plan)[t]) if f != step]
-    result = {"kind": "why_not", "step": index, "options": [{"action": f.action, "args": list(f.args)} for f in foils]}
+    result = {"kind": "why_not", "step": index,
+              "options": [{"action": f.action, "args": list(f.args), "text": state.narrator.action_phrase(f)}
+                          for f in foils]}
     sentence = words.options(state.narrator, step, foils)
     return Answer(plan_id, index, step, "options", (), sentence, state.strategy, Kind.WHY_NOT, result)
 

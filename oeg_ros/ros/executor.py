@@ -22,6 +22,7 @@ from typing import Any
 from oeg_ros import api
 from oeg_ros.core.errors import MessageError, UsageError
 from oeg_ros.core.model import Step, read_plan
+from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.receipts import Receipts
@@ -63,11 +64,13 @@ class RoverExecutor(JsonNode):
         self.discovery_timeout = par["discovery_timeout_s"]
         dom, prob = par["robot_domain"], par["robot_problem"]
         plan_file, timeline = par["plan_file"], par["timeline_file"]
+        phrases = par["phrases"]
         if self.step_duration < 0 or self.clearance_timeout < 0 or self.announce_period <= 0:
             raise UsageError("step_duration_s and clearance_timeout_s must be >= 0, announce_period_s > 0")
         if self.fail_every < 0 or self.missions < 1:
             raise UsageError("fail_every must be >= 0 and missions >= 1")
         self.robot = api.load_pair(dom, prob)[0]
+        self.narrator = Narrator(self.robot, api.phrases_for(dom, phrases))
         self.oracle = self._given_oracle or api.make_oracle(par["planner"], par["planner_timeout_s"])
         given = read_plan(plan_file) if plan_file else None
         self.steps, self.cost = api.robot_plan(self.oracle, self.robot, given)
@@ -232,7 +235,8 @@ class RoverExecutor(JsonNode):
                 self.receipts.new_plan(plan_id, len(steps))
                 self.diag.set_count("evicted", self.receipts.evicted)
             self._mark("plan", plan_id)
-            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason))
+            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason,
+                                                words=self.narrator.action_phrase))
             self.get_logger().info(f"plan {plan_id}: {len(steps)} steps, cost {cost}")
             failed_at = None
             for index in range(len(steps) + 1):

@@ -24,7 +24,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -37,7 +36,6 @@ from oeg_ros.protocol.event_words import EventWords
 from oeg_ros.protocol.events import OegEvents, Told
 from oeg_ros.protocol.session import Clearance, Session
 from oeg_ros.protocol.timing import EventLog
-from oeg_ros.resources import demo_dir
 from oeg_ros.ros.common import JsonNode, main_for
 
 QUEUED_QUESTIONS = 8  # why-not questions waiting for the answer thread; more are refused (counted)
@@ -288,16 +286,11 @@ def session_from_params(
 
     Return the Session they describe; plansys2_bridge builds its own with it.
     """
-    d = demo_dir()
     rd, rp, hd, hp = (node.param(n) for n in ("robot_domain", "robot_problem", "human_domain", "human_problem"))
     strategy, mode, phrases = node.param("strategy"), node.param("explicability"), node.param("phrases")
     planner, timeout = node.param("planner"), node.param("planner_timeout_s")
-    if phrases == "auto":
-        demos = [(d / f).resolve() for f in ("demo_robot_domain.pddl", "demo_temporal_robot_domain.pddl")]
-        demo = Path(rd).resolve() in demos
-        phrases = str(d / "demo_phrases.yaml") if demo and (d / "demo_phrases.yaml").is_file() else ""
     robot, human = api.load_pair(rd, rp, hd, hp or None)
-    narrator = Narrator(robot, api.load_phrases(phrases or None))
+    narrator = Narrator(robot, api.phrases_for(rd, phrases))
     session = Session(robot, human, oracle or api.make_oracle(planner, timeout), strategy, mode, narrator, log=log,
                       follow=follow)
     node.get_logger().info(f"strategy {strategy} ({mode}); {len(session.delta)} differences between models")

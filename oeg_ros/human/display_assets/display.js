@@ -12,8 +12,13 @@ function el(tag, cls, text) {
   return e;
 }
 
+// A step in words (display_state.py gives each its text); its PDDL is the detail line and the tooltip.
 function stepText(s) {
-  return s.action === null ? "(done)" : "(" + [s.action].concat(s.args).join(" ") + ")";
+  return s.text || (s.action === null ? "report that I am done" : [s.action].concat(s.args).join(" "));
+}
+
+function stepPddl(s) {
+  return s.action === null ? "" : "(" + [s.action].concat(s.args).join(" ") + ")";
 }
 
 // The timeline is built once per plan; later events only update a step's marks, so a
@@ -28,7 +33,10 @@ function buildTimeline() {
     li.dataset.index = s.index;
     const why = el("button", "why", "Why?");
     why.addEventListener("click", () => ask(s.index));
-    li.append(el("span", "num", String(s.index)), el("span", "text", stepText(s)), el("span", "marks"), why);
+    const text = el("span", "text");
+    text.append(el("span", "words", stepText(s)), el("span", "pddl", stepPddl(s)));
+    text.title = stepPddl(s);
+    li.append(el("span", "num", String(s.index)), text, el("span", "marks"), why);
     if (s.action !== null) li.append(whyNotButton(s.index));
     ol.append(li);
     updateStep(s.index);
@@ -79,11 +87,14 @@ function showMenu(ev) {
   menu.id = "foils-" + ev.index;
   if (!ev.options.length) menu.append(el("span", "none", ev.sentence));
   for (const f of ev.options) {
-    const b = el("button", "foil", "(" + [f.action].concat(f.args).join(" ") + ")");
+    const pddl = "(" + [f.action].concat(f.args).join(" ") + ")";
+    const b = el("button", "foil", f.text || pddl);  // words; the PDDL on hover
+    b.title = pddl;
     b.dataset.action = f.action;
     b.addEventListener("click", () => {
       closeMenu(ev.index);
-      send({ type: "question", kind: "why_not", plan_id: state.planId, step: ev.index, foil: f });
+      send({ type: "question", kind: "why_not", plan_id: state.planId, step: ev.index,
+                   foil: { action: f.action, args: f.args } });
     });
     menu.append(b);
   }
@@ -115,7 +126,10 @@ function addHistory(ev) {
     li = el("li", "answer-entry", asked + "step " + ev.index + ": " + ev.sentence);
   }
   else if (ev.type === "event") li = el("li", "event-entry", ev.sentence);
-  else if (ev.type === "verdict" && ev.explicable === false) li = el("li", "surprise", "step " + ev.index + " surprised the human");
+  else if (ev.type === "verdict" && ev.explicable === false) {
+    const s = ev.plan_id === state.planId ? state.steps.find((x) => x.index === ev.index) : undefined;
+    li = el("li", "surprise", "step " + ev.index + (s ? " (" + stepText(s) + ")" : "") + " surprised the human");
+  }
   if (li) ol.prepend(li);
 }
 
