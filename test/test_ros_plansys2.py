@@ -160,9 +160,9 @@ def test_a_failed_action_and_the_new_executing_plan_are_followed_and_told(ps2: A
     assert [e["event"] for e in events] == ["wait", "shift", "failure", "replan"], events
     assert events[0]["step"]["index"] == 0 and "until" in events[0]["sentence"]
     assert events[1]["sentence"].startswith("The rest of my plan runs 3")
-    assert events[2]["sentence"] == "I could not move rover0, w0 and w1: the way to w1 is blocked."
+    assert events[2]["sentence"] == "I could not move rover0 from w0 to w1: the way to w1 is blocked."
     assert events[2]["step"] == {"index": 1, "action": "move", "args": ["rover0", "w0", "w1"]}
     assert events[3]["plan_id"] == "plansys2-2" and events[3]["sentence"].startswith(
-        "I have a new plan because I could not move rover0, w0 and w1")
+        "I have a new plan because I could not move rover0 from w0 to w1")
     assert all("sequence" in e for e in events[:3])  # told from the trace, known by its sequence
     assert rec.diag["plansys2_bridge"]["events"] == "4"

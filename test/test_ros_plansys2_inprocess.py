@@ -153,14 +153,14 @@ def test_bridge_tells_a_failure_once_from_the_trace_and_the_replan_that_follows(
     rec.spin_until(lambda: len(events(rec)) == 1, WAIT_S, "the failure told")
     (failure,) = events(rec)
     assert failure["event"] == "failure" and failure["step"]["index"] == 2 and failure["sequence"] == 2
-    assert failure["sentence"] == "I could not take image rover0, cam0 and w1: cam0 is not calibrated."
+    assert failure["sentence"] == "I could not take image with rover0 and cam0 at w1: cam0 is not calibrated."
     hand.trace(EventType.PLAN_START, detail="each action as soon as it can")
     hand.plan(STEPS[2:])
     rec.spin_until(lambda: len(events(rec)) == 2, WAIT_S, "the replan told")
     replan = events(rec)[1]
     assert replan["event"] == "replan" and replan["plan_id"] == "plansys2-2"
     assert replan.get("sequence") in (None, 4)  # PLAN_START's, if it came before the plan (two topics, no order)
-    assert replan["sentence"].startswith("I have a new plan because I could not take image rover0, cam0 and w1")
+    assert replan["sentence"].startswith("I have a new plan because I could not take image with rover0 and cam0 at w1")
     quiet_until = time.monotonic() + 3.0  # the report's trace_wait_s passes: still nothing more
     rec.spin_until(lambda: time.monotonic() > quiet_until, WAIT_S, "a quiet while")
     assert len(events(rec)) == 2

@@ -231,8 +231,8 @@ def test_injected_failure_replans_and_explains_only_what_is_left(world: Any) -> 
     told = rec.of("/explanation", kind="event")
     assert [(e["event"], e["plan_id"], e["source"]) for e in told] == [
         ("failure", first["plan_id"], "oeg"), ("replan", second["plan_id"], "oeg")]
-    assert told[0]["sentence"] == "I could not move rover0, w0 and w1: injected failure."
-    assert told[1]["sentence"].startswith("I have a new plan because I could not move rover0, w0 and w1")
+    assert told[0]["sentence"] == "I could not move rover0 from w0 to w1: injected failure."
+    assert told[1]["sentence"].startswith("I have a new plan because I could not move rover0 from w0 to w1")
 
 
 def test_explainer_killed_and_restarted_mid_plan_loses_and_repeats_nothing(world: Any) -> None:
