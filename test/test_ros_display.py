@@ -8,50 +8,21 @@ before its step is marked running, and answer "Why?".
 from __future__ import annotations
 
 import re
-import shutil
-import tempfile
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
+from browser_support import chromium, wait_for
 from test_ros_processes import RUN_TIMEOUT_S, Nodes, world  # noqa: F401 - world is a fixture
 from test_ros_support import Recorder
 
 pytestmark = pytest.mark.ros
-CHROMIUM, DRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
-
-
-def wait_for(cond: Any, timeout: float, what: str, poll: float = 0.2) -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = cond()
-        if value:
-            return value
-        time.sleep(poll)
-    raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
 
 @pytest.fixture
 def browser() -> Iterator[Any]:
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    assert shutil.which("chromium") and Path(DRIVER).is_file(), "./dev test installs chromium and chromium-driver"
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    profile = tempfile.mkdtemp(prefix="oeg-chromium-")
-    for flag in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 f"--user-data-dir={profile}", "--window-size=1400,1000"):
-        opts.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
-    try:
-        yield driver
-    finally:
-        driver.quit()
-        shutil.rmtree(profile, ignore_errors=True)
+    yield from chromium()
 
 
 def start_display(nodes: Nodes, **params: Any) -> str:
@@ -61,22 +32,28 @@ def start_display(nodes: Nodes, **params: Any) -> str:
     return found.group(1)
 
 
-def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
-    world: tuple[Nodes, Recorder, dict[str, str]], browser: Any, tmp_path: Path,  # noqa: F811
-) -> None:
+def run_with_display(nodes: Nodes, files: dict[str, str], browser: Any, step_duration_s: float) -> None:
+    """Open the display in the browser, then start explainer, mock human and executor on the tiny scenario."""
     from selenium.webdriver.common.by import By
 
-    nodes, rec, files = world
-    url = start_display(nodes)
-    browser.get(url)
+    browser.get(start_display(nodes))
     wait_for(lambda: browser.find_element(By.ID, "connection").text == "live", 30, "the WebSocket")
     models = {k: files[k] for k in ("robot_domain", "robot_problem")}
     human = {**models, "human_domain": files["human_domain"]}
     nodes.start("explainer", **human)
     nodes.start("mock_human", **human)
     # Explainer, mock human, display and the recorder listen on /plan_step before the executor starts.
-    nodes.start("rover_executor", **models, plan_file=files["plan_file"], step_duration_s=0.3, min_subscribers=4,
-                clearance_timeout_s=RUN_TIMEOUT_S)
+    nodes.start("rover_executor", **models, plan_file=files["plan_file"], step_duration_s=step_duration_s,
+                min_subscribers=4, clearance_timeout_s=RUN_TIMEOUT_S)
+
+
+def test_browser_shows_each_explanation_before_its_step_runs_and_answers_why(
+    world: tuple[Nodes, Recorder, dict[str, str]], browser: Any, tmp_path: Path,  # noqa: F811
+) -> None:
+    from selenium.webdriver.common.by import By
+
+    nodes, rec, files = world
+    run_with_display(nodes, files, browser, step_duration_s=0.3)
     wait_for(lambda: "Finished" in browser.find_element(By.ID, "summary").text, RUN_TIMEOUT_S,
              "the summary on the page")
     log = browser.execute_script("return window.oegLog")
@@ -135,16 +112,7 @@ def test_browser_asks_why_not_about_an_upcoming_step_from_the_foils_offered_and_
     from selenium.webdriver.common.by import By
 
     nodes, rec, files = world
-    url = start_display(nodes)
-    browser.get(url)
-    wait_for(lambda: browser.find_element(By.ID, "connection").text == "live", 30, "the WebSocket")
-    models = {k: files[k] for k in ("robot_domain", "robot_problem")}
-    human = {**models, "human_domain": files["human_domain"]}
-    nodes.start("explainer", **human)
-    nodes.start("mock_human", **human)
-    # Long steps: steps 1.. stay upcoming while the person asks.
-    nodes.start("rover_executor", **models, plan_file=files["plan_file"], step_duration_s=120.0, min_subscribers=4,
-                clearance_timeout_s=RUN_TIMEOUT_S)
+    run_with_display(nodes, files, browser, step_duration_s=120.0)  # long steps: 1.. stay upcoming while asked
     wait_for(lambda: any("running" in (e.get_attribute("class") or "") for e in
                          browser.find_elements(By.ID, "step-0")), RUN_TIMEOUT_S, "step 0 running")
     assert not browser.find_element(By.CSS_SELECTOR, "#step-0 button.why-not").is_displayed(), "it has started"
