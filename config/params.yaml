@@ -31,6 +31,7 @@ explainer:
     phrases: auto               # narration phrases; auto: the demo's on the demo model; "": generic
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any (README)
     timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
+    max_wait_s: 0.0             # longest wait of a step for its check, then a safe explanation (docs/deadlines.md); 0: none
 
 mock_human:
   ros__parameters:

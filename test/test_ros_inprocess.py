@@ -41,7 +41,7 @@ def run(oracle: Any) -> Iterator[Any]:
     opened: list[tuple[Recorder, list[Any]]] = []
 
     def go(strategy: str, models: dict[str, str] | None = None, explainer_oracle: Any = None,
-           other_oracle: Any = None) -> Recorder:
+           other_oracle: Any = None, explainer: dict[str, Any] | None = None) -> Recorder:
         rec = Recorder(domain_id())
         nodes: list[Any] = []
         opened.append((rec, nodes))
@@ -52,7 +52,7 @@ def run(oracle: Any) -> Iterator[Any]:
             return [Parameter(k, value=v) for k, v in kw.items()]
 
         nodes.append(Explainer(explainer_oracle or oracle, context=rec.ctx,
-                               parameter_overrides=params(strategy=strategy, **models)))
+                               parameter_overrides=params(strategy=strategy, **models, **(explainer or {}))))
         nodes.append(MockHuman(other_oracle or oracle, context=rec.ctx, parameter_overrides=params(**models)))
         nodes.append(RoverExecutor(other_oracle or oracle, context=rec.ctx,
                                    parameter_overrides=params(step_duration_s=0.0, min_subscribers=3,
@@ -127,3 +127,28 @@ def test_planner_timeout_still_clears_each_step_with_a_fallback_flagged_on_diagn
     rec.spin_until(lambda: rec.diag.get("explainer", {}).get("fallbacks") == "1", 30, "the fallback on /diagnostics")
     diag = rec.diag["explainer"]
     assert int(diag["timeouts"]) >= 1 and diag["_level"] == "1" and "fallback" in diag["_message"]
+
+
+def test_a_proof_that_never_ends_is_cut_at_max_wait_with_a_safe_explanation_counted_on_diagnostics(
+    run: Any, tmp_path: Path
+) -> None:
+    import threading
+
+    release = threading.Event()
+
+    def stuck(model: Any, state: Any, timeout: float) -> Any:  # the explainer's every proof runs for ever
+        release.wait(RUN_TIMEOUT_S)
+        return ucs_backend(model, state, timeout)
+
+    files = write_tiny(tmp_path)
+    try:
+        rec = run("oeg", files, Oracle(stuck, timeout=RUN_TIMEOUT_S), Oracle(ucs_backend, timeout=5.0),
+                  explainer={"max_wait_s": 0.5})
+        explanations = rec.of("/explanation")
+        assert [(e["step"]["index"], e["minimal"], e.get("reason")) for e in explanations] == [(0, False, "deadline")]
+        assert len(explanations[0]["changes"]) == 2  # nothing was proved: every untold difference
+        assert rec.summaries()[-1]["surprises"] == 0
+        rec.spin_until(lambda: rec.diag.get("explainer", {}).get("deadlines") == "1", 30, "the deadline on /diagnostics")
+        assert rec.diag["explainer"]["deadline_features"] == "2"
+    finally:
+        release.set()

@@ -23,6 +23,7 @@ def samples() -> dict[str, list[dict]]:
     """Return payloads of every schema as the nodes build them."""
     change = Change.from_json(CHANGE)
     expl = Explanation("a1b2c3d4-1", 0, STEP, (change,), "Before I calibrate: ...", "oeg", True)
+    safe = Explanation("a1b2c3d4-1", 1, STEP, (change,), "Before I calibrate: ...", "oeg", False, "deadline")
     return {
         "plan": [messages.plan_payload("a1b2c3d4-1", [STEP], 1),
                  messages.plan_payload("a1b2c3d4-2", [STEP], 1, [STEP], "a1b2c3d4-1", "step 1 failed")],
@@ -32,8 +33,9 @@ def samples() -> dict[str, list[dict]]:
             {"plan_id": "a1b2c3d4-1", "step": messages.step_json(1, None), "status": "EXECUTING",
              "cleared": True, "explained": False},
         ],
-        "explanation": [expl.payload()],
+        "explanation": [expl.payload(), safe.payload()],
         "explainer_status": [Clearance("a1b2c3d4-1", 0, expl).status_payload(),
+                             Clearance("a1b2c3d4-1", 1, safe).status_payload(),
                              Clearance("a1b2c3d4-1", 1, None).status_payload()],
         "human_feedback": [
             {"kind": "verdict", "plan_id": "a1b2c3d4-1", "step": messages.step_json(0, STEP), "explicable": None},

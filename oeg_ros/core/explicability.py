@@ -76,6 +76,14 @@ class Judge:
             self._memo[key] = self._explicable(model, k)
         return self._memo[key]
 
+    def proved(self, model: Model, k: int) -> bool | None:
+        """Return what a completed check of step ``k`` in ``model`` decided, without checking (None: never checked).
+
+        A safe explanation under a deadline may rest only on checks already
+        done (docs/deadlines.md); the memo holds exactly those.
+        """
+        return self._memo.get(((model.actions, model.init, model.goal), k))
+
     def first_inexplicable(self, model: Model, start: int = 0, stop: int | None = None) -> int | None:
         """Return the first step in ``start..stop`` (inclusive, default the end) not explicable."""
         last = self.n if stop is None else stop

@@ -104,6 +104,10 @@ class Reconciler:
             self._models[key] = apply_changes(self.human, key)
         return self._models[key]
 
+    def models(self) -> list[tuple[Changes, Model]]:
+        """Return the human models built so far with the changes each adds to M^H (a snapshot, for other threads)."""
+        return list(self._models.copy().items())
+
     def run(self, strategy: str, cost: int) -> Result:
         if strategy == "mce":
             parts = self._up_front(self.mce())

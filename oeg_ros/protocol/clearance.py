@@ -25,9 +25,12 @@ class Explanation:
     sentence: str
     strategy: str
     minimal: bool
+    # Why it is not minimal: "deadline" (a safe explanation, docs/deadlines.md), "planner" (a planner
+    # failure's fallback) or "no_subset" (mode plan: no subset qualified); "" when minimal.
+    reason: str = ""
 
     def payload(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "plan_id": self.plan_id,
             "step": step_json(self.index, self.step),
             "changes": changes_json(self.changes),
@@ -35,6 +38,9 @@ class Explanation:
             "strategy": self.strategy,
             "minimal": self.minimal,
         }
+        if not self.minimal:
+            out["reason"] = self.reason or "no_subset"
+        return out
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,8 @@ class Clearance:
         }
         if self.explanation is not None:
             out["minimal"] = self.explanation.minimal
+            if not self.explanation.minimal:
+                out["reason"] = self.explanation.reason or "no_subset"
         if self.message:
             out["message"] = self.message[:1000]
         return out

@@ -23,11 +23,13 @@ the prefix happen, so explicability is judged from where it left the world.
 from __future__ import annotations
 
 import threading
+import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import Any
 
+from oeg_ros.core.deadline import safe_changes
 from oeg_ros.core.errors import PlanError, PlannerError, UsageError
 from oeg_ros.core.explicability import Mode
 from oeg_ros.core.features import Change, apply_changes, delta
@@ -73,6 +75,8 @@ class Session:
         narrator: Narrator | None = None,
         log: Log | None = None,
         follow: str = "",
+        max_wait_s: float = 0.0,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if strategy not in NODE_STRATEGIES:
             raise UsageError(f"unknown strategy {strategy!r}; choose one of {', '.join(NODE_STRATEGIES)}")
@@ -91,10 +95,16 @@ class Session:
         self.broken: str | None = None  # why the current plan cannot be explained at all
         self.timeouts = 0
         self.planner_errors = 0
+        # The wait bound (docs/deadlines.md): 0 means none. ``clock`` is injected so tests need no sleeps.
+        self.max_wait_s, self._clock = max(0.0, float(max_wait_s)), clock
+        self.deadlines = 0  # steps cleared with a safe explanation because their check ran out of time
+        self.deadline_features = 0  # the changes those explanations gave
+        self._since = 0.0  # when the waiting step was first requested
         self._rec: Reconciler | None = None
         self._scan: Scan | None = None
         self._waiting: int | None = None  # the PENDING step the scan has not decided yet
         self._failed_at: dict[int, str] = {}  # steps given a fallback, and why
+        self._reasons: dict[int, str] = {}  # why a step's explanation is not minimal: "deadline" or "planner"
         self._lock = threading.RLock()
         self._log: Log = log or (lambda _level, _msg: None)
 
@@ -118,7 +128,7 @@ class Session:
             self.tracker.adopt(plan_id)  # raises for the current, a stale or another run's plan
             self.prefix, self.steps = tuple(prefix), tuple(steps)
             self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
-            self.schedule, self._waiting, self._failed_at = Schedule(self.n), None, {}
+            self.schedule, self._waiting, self._failed_at, self._reasons = Schedule(self.n), None, {}, {}
             full = self.prefix + self.steps
             try:
                 v = validate(self.robot, full)
@@ -223,7 +233,7 @@ class Session:
         pool = self._rec.relevant if self._rec is not None else tuple(self.delta)
         fallback = fallback_changes(pool, told, self.steps[j].action if j < self.n else None)
         self.schedule = self.schedule.advanced(SubExplanation(j, fallback, minimal=False)).failed(str(err))
-        self._failed_at[j] = str(err)
+        self._failed_at[j], self._reasons[j] = str(err), "planner"
         if not self.schedule.done:
             failure = self.schedule.failure
             self._restart(j + 1, told | set(fallback))
@@ -242,6 +252,29 @@ class Session:
         """Return the clearance of the waiting step if it is decided now (e.g. an update left nothing to scan)."""
         with self._lock:
             return self._answer_waiting()
+
+    def overdue(self) -> tuple[Clearance, ...]:
+        """Clear the waiting step with a safe explanation once it has waited ``max_wait_s`` (docs/deadlines.md).
+
+        For the node's timer: no planner call. The scan in flight is
+        superseded and a new one goes on from the human model as it now
+        stands; the planner call it was in still ends in the oracle's cache.
+        """
+        with self._lock:
+            w = self._waiting
+            if w is None or not self.max_wait_s or self._clock() - self._since < self.max_wait_s:
+                return ()
+            if self.schedule.decided(w) or self._rec is None:
+                return self._answer_waiting()
+            self._waiting = None
+            safe = safe_changes(self._rec, self.known, len(self.prefix) + w)
+            self.deadlines, self.deadline_features = self.deadlines + 1, self.deadline_features + len(safe.changes)
+            self._log("warn", f"plan {self.plan_id}: step {w} undecided after {self.max_wait_s:g} s; safe explanation "
+                      f"({len(safe.changes)} changes, {'proved' if safe.proved else 'all untold'})")
+            self.schedule = self.schedule.restarted(w).advanced(SubExplanation(w, safe.changes, minimal=False))
+            self._reasons[w] = "deadline"
+            self._restart(w + 1, self.known | set(safe.changes))
+            return (self._clear(w),)
 
     def _answer_waiting(self) -> tuple[Clearance, ...]:
         w = self._waiting
@@ -332,7 +365,8 @@ class Session:
             if index in self.cleared:
                 raise DuplicateMessage(f"step {index} of plan {plan_id} is already cleared")
             if not self.schedule.decided(index):
-                self._waiting = index
+                if self._waiting != index:  # a re-announcement keeps the first request's time
+                    self._waiting, self._since = index, self._clock()
                 return None
             return self._clear(index)
 
@@ -353,13 +387,16 @@ class Session:
         part = self.schedule.at(index)
         changes = tuple(c for c in part.changes if c not in self.known) if part is not None else ()
         minimal = part is None or part.minimal
-        if index in self._failed_at:
+        reason = "" if minimal else self._reasons.get(index, "no_subset")
+        if reason == "planner":
             message = f"planner failed ({self._failed_at[index]}); fallback explanation, not minimal"
+        elif reason == "deadline":
+            message = f"step {index} was not decided within {self.max_wait_s:g} s; safe explanation, not minimal"
         self.cleared.add(index)
         if not changes:
             return Clearance(plan_id, index, None, message, self.earlier.get(index, ()))
         sentence = self.narrator.sentence(changes, step, self.prefix + self.steps)
-        expl = Explanation(plan_id, index, step, tuple(changes), sentence, self.strategy, minimal)
+        expl = Explanation(plan_id, index, step, tuple(changes), sentence, self.strategy, minimal, reason)
         self.known.update(changes)
         self.given[index] = expl
         return Clearance(plan_id, index, expl, message)

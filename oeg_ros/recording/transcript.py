@@ -23,7 +23,12 @@ def plan_line(plan_id: str, steps: int, plan: Mapping[str, Any]) -> str:
 
 def note_line(note: Mapping[str, Any]) -> str:
     """One explanation as the person hears it (``note`` is the /explanation payload)."""
-    tag = "" if note["minimal"] else "  [fallback: not minimal]"
+    if note["minimal"]:
+        tag = ""
+    elif note.get("reason") == "deadline":
+        tag = "  [safe: the check ran out of time, not minimal]"
+    else:
+        tag = "  [fallback: not minimal]"
     return f"  >> {note['sentence']}{tag}"
 
 

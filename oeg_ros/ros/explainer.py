@@ -45,6 +45,7 @@ class Explainer(JsonNode):
         self._scanner: threading.Thread | None = None
         self._subscribed = False
         self._wake, self._stop = threading.Event(), threading.Event()
+        self._deadline_timer: Any = None
 
     def configure(self) -> None:
         """Read the parameters and both models; open the topics this node publishes."""
@@ -52,7 +53,12 @@ class Explainer(JsonNode):
                             "run of the first plan adopted; '*': any run, the latest plan takes over")
         timeline = self.param("timeline_file", "", "append the scan's work intervals here as JSON lines "
                               "(empty: off; `oeg demo --timeline` draws them)")
+        max_wait = self.param("max_wait_s", 0.0, "longest wait of a PENDING step for its check; past it the step "
+                              "is cleared with a safe explanation, not minimal (docs/deadlines.md); 0: no bound")
+        if max_wait < 0:
+            raise UsageError(f"max_wait_s must be >= 0, not {max_wait:g}")
         self.session = session_from_params(self, self._given_oracle, logger_of(self), follow=follow)
+        self.session.max_wait_s = float(max_wait)
         self.oracle = self.session.oracle
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
@@ -73,6 +79,9 @@ class Explainer(JsonNode):
             self.json_subscription("/plan_step", self.on_step)
             self.json_subscription("/human_model/update", self._update)
             self.json_subscription("/human/question", self._question)
+        if self.session.max_wait_s and self._deadline_timer is None:
+            # A timer callback, not the scan thread: the scan thread may be inside a long planner call.
+            self._deadline_timer = self.create_timer(min(0.1, self.session.max_wait_s / 4), self._overdue)
         if self._scanner is None or not self._scanner.is_alive():
             self._stop.clear()
             self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
@@ -140,6 +149,12 @@ class Explainer(JsonNode):
         if clearance is not None:
             self._publish(clearance)
 
+    def _overdue(self) -> None:
+        """Clear a step that waited ``max_wait_s`` with a safe explanation (cheap: no planner call)."""
+        for clearance in self.session.overdue():
+            self._wake.set()  # the scan restarted from the new human model
+            self._publish(clearance)
+
     def _question(self, payload: dict[str, Any]) -> None:
         """Answer "Why?" on /explanation (kind answer): from the schedule as it stands, no planner call."""
         self.pub_explanation(answers.answer(self.session, payload["plan_id"], payload["step"]).payload())
@@ -189,7 +204,10 @@ class Explainer(JsonNode):
         self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
         with self._reporting:
             self._publish_counts()
-            if expl is not None and not expl.minimal and clearance.message:
+            if expl is not None and expl.reason == "deadline":
+                self.diag.count("deadlines")
+                self.diag.count("deadline_features", len(expl.changes))
+            elif expl is not None and not expl.minimal and clearance.message:
                 self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
                 self.diag.count("fallbacks")
                 self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")

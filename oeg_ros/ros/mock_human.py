@@ -113,7 +113,7 @@ class MockHuman(JsonNode):
             self.say(transcript.answer_line(payload["sentence"]))  # an answer to a "Why?": it teaches nothing new
             return
         changes = messages.changes_from_json(payload["changes"])
-        note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
+        note = {"sentence": payload["sentence"], "minimal": payload["minimal"], "reason": payload.get("reason", "")}
         try:
             self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, note,
                                   late=bool(payload.get("late")))

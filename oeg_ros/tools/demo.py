@@ -49,6 +49,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--phrases", default=None, help="YAML narration phrases (default: the demo's, on the demo models)")
     p.add_argument("--planner", choices=PLANNERS, default=PLANNERS[0])
     p.add_argument("--planner-timeout", type=positive_float, default=120.0, help="seconds per planner call")
+    p.add_argument("--max-wait", type=float, default=0.0, metavar="SECONDS",
+                   help="longest wait of a step for its check; past it the explainer gives a safe explanation, "
+                        "not minimal (docs/deadlines.md); 0: no bound")
     p.add_argument("--step-duration", type=float, default=1.0, help="simulated seconds per step")
     p.add_argument("--fail-at-step", type=int, default=-1, help="inject a failure at this step (replan)")
     p.add_argument("--clearance-timeout", type=positive_float, default=900.0,
@@ -131,7 +134,8 @@ def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, li
     out = {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
-             "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"]}),
+             "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"],
+             "max_wait_s": float(getattr(args, "max_wait", 0.0))}),
         "mock_human": node_command("mock_human") + ros_args(
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
     }
@@ -276,6 +280,9 @@ def run(args: argparse.Namespace) -> int:
     # 0..232 is what ROS accepts on Linux; 102..232 can meet ephemeral ports, hence the random default's range.
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         print("oeg demo: error: --domain-id must be within 0..232 (the range ROS accepts on Linux)", file=sys.stderr)
+        return Exit.USAGE
+    if args.max_wait < 0:
+        print("oeg demo: error: --max-wait must be >= 0 (0: no bound)", file=sys.stderr)
         return Exit.USAGE
     if args.record and not Path(args.record).resolve().parent.is_dir():
         print(f"oeg demo: error: cannot record to {args.record}: its folder does not exist", file=sys.stderr)
