@@ -148,7 +148,8 @@ def test_a_proof_that_never_ends_is_cut_at_max_wait_with_a_safe_explanation_coun
         assert [(e["step"]["index"], e["minimal"], e.get("reason")) for e in explanations] == [(0, False, "deadline")]
         assert len(explanations[0]["changes"]) == 2  # nothing was proved: every untold difference
         assert rec.summaries()[-1]["surprises"] == 0
-        rec.spin_until(lambda: rec.diag.get("explainer", {}).get("deadlines") == "1", 30, "the deadline on /diagnostics")
+        rec.spin_until(lambda: rec.diag.get("explainer", {}).get("deadlines") == "1", 30,
+                       "the deadline on /diagnostics")
         assert rec.diag["explainer"]["deadline_features"] == "2"
     finally:
         release.set()

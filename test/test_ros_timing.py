@@ -25,7 +25,7 @@ def mission(waits: list[float], duration: float = 1.0, start: float = 100.0) -> 
 def test_figures_are_the_first_clearance_the_sum_of_waits_and_the_whole_run() -> None:
     timing = StepClock.from_events(mission([2.0, 0.0, 3.0])).figures()
     assert timing.first_clearance_s == pytest.approx(2.5)  # published, 0.5 s to announce, 2 s of waiting
-    assert timing.waited_s == pytest.approx(5.0)
+    assert timing.waited_s == pytest.approx(5.0) and timing.longest_wait_s == pytest.approx(3.0)
     assert timing.run_s == pytest.approx(0.5 + 5.0 + 3 * 1.0)
     assert timing.line() == "timing: first_clearance_s=2.50 waited_s=5.00 run_s=8.50"
 

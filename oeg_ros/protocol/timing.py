@@ -25,11 +25,12 @@ STEP_EVENTS = ("announced", "cleared", "started", "finished", "failed")
 
 @dataclass(frozen=True)
 class Timing:
-    """The three figures of one mission, in seconds (None: not reached yet)."""
+    """The three figures of one mission, in seconds (None: not reached yet), and its longest single wait."""
 
     first_clearance_s: float | None
     waited_s: float
     run_s: float | None
+    longest_wait_s: float = 0.0  # what a wait bound (docs/deadlines.md) is judged by
 
     def line(self) -> str:
         """Return the ``timing:`` line ``oeg demo`` ends with."""
@@ -41,7 +42,7 @@ class Timing:
 
     def values(self) -> dict[str, str]:
         """Return the figures as /diagnostics values."""
-        out = {"waited_s": f"{self.waited_s:.2f}"}
+        out = {"waited_s": f"{self.waited_s:.2f}", "longest_wait_s": f"{self.longest_wait_s:.2f}"}
         if self.first_clearance_s is not None:
             out["first_clearance_s"] = f"{self.first_clearance_s:.2f}"
         if self.run_s is not None:
@@ -55,13 +56,14 @@ class StepClock:
     first clearance: from the first plan's publication until step 0 may run
     (its clearance, or its start when no clearance came); waited: the sum,
     over every step of every plan, of the time from its first announcement
-    to its start; run: from the first publication to the last step's end.
+    to its start (longest: the largest of those); run: from the first publication to the last step's end.
     """
 
     def __init__(self) -> None:
         self.published: float | None = None
         self.first_clear: float | None = None
         self.waited = 0.0
+        self.longest = 0.0
         self.last: float | None = None
         self._announced: tuple[str, int, float] | None = None
 
@@ -75,17 +77,19 @@ class StepClock:
         elif kind in ("cleared", "started") and self.first_clear is None:
             self.first_clear = t
         if kind == "started" and self._announced is not None and self._announced[:2] == (plan_id, index):
-            self.waited += max(0.0, t - self._announced[2])
+            wait = max(0.0, t - self._announced[2])
+            self.waited += wait
+            self.longest = max(self.longest, wait)
             self._announced = None
         if kind in ("finished", "failed"):
             self.last = t
 
     def figures(self) -> Timing:
         if self.published is None:
-            return Timing(None, self.waited, None)
+            return Timing(None, self.waited, None, self.longest)
         first = None if self.first_clear is None else self.first_clear - self.published
         run = None if self.last is None else self.last - self.published
-        return Timing(first, self.waited, run)
+        return Timing(first, self.waited, run, self.longest)
 
     @classmethod
     def from_events(cls, events: Iterable[dict[str, Any]]) -> StepClock:

@@ -201,7 +201,8 @@ class Explainer(JsonNode):
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
+        self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None,
+                    changes=len(expl.changes) if expl else 0, reason=expl.reason if expl else "")
         with self._reporting:
             self._publish_counts()
             if expl is not None and expl.reason == "deadline":

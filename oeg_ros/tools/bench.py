@@ -178,6 +178,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.add_argument("--per-call", action="store_true",
                    help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
+    from oeg_ros.tools.bench_online import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -196,6 +199,10 @@ def main(args: argparse.Namespace) -> int:
               f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'cpu_s':>8}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
     if args.per_call:
         return _per_call(data, args)
+    if args.online:
+        from oeg_ros.tools import bench_online
+
+        return bench_online.main(args, data, expand_problems(args.problems))
     print(header, flush=True)
     t0 = time.monotonic()
     pool = None

@@ -175,8 +175,8 @@ def plansys2_commands(args: argparse.Namespace, models: dict[str, object], human
 class Demo:
     """The three processes, the relayed transcript and the summary it ends with."""
 
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
+    def __init__(self, args: argparse.Namespace, quiet: bool = False) -> None:
+        self.args, self.quiet = args, quiet  # quiet: parse the transcript without printing it (oeg bench --online)
         self.tmp = tempfile.TemporaryDirectory(prefix="oeg-demo-")
         self.env = demo_env(args.domain_id, self.tmp.name)
         self.procs: dict[str, subprocess.Popen[str]] = {}
@@ -216,7 +216,8 @@ class Demo:
         stream = self.procs["mock_human"].stdout
         assert stream is not None
         for line in stream:
-            print(line.rstrip("\n"), flush=True)
+            if not self.quiet:
+                print(line.rstrip("\n"), flush=True)
             m = SUMMARY.match(line.strip())
             if m:
                 self.summary = tuple(int(x or 0) for x in m.groups())
