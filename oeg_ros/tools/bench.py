@@ -202,7 +202,7 @@ def main(args: argparse.Namespace) -> int:
     if args.online:
         from oeg_ros.tools import bench_online
 
-        return bench_online.main(args, data, expand_problems(args.problems))
+        return bench_online.main(args, data, [(n, problem_file(data, n)) for n in expand_problems(args.problems)])
     print(header, flush=True)
     t0 = time.monotonic()
     pool = None

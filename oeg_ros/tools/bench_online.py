@@ -98,16 +98,14 @@ def run_one(name: str, dargs: argparse.Namespace) -> OnlineRow:
                      round(timing.waited_s, 2), round(timing.longest_wait_s, 2), timing.run_s, surprises)
 
 
-def main(args: argparse.Namespace, data: Path, problems: list[str]) -> int:
-    from oeg_ros.tools.bench import problem_file
-
+def main(args: argparse.Namespace, data: Path, problems: list[tuple[str, Path]]) -> int:
+    """Run every (name, problem file) of ``data``'s rover pair in turn; print a line each, then the totals."""
     known = offline_features(args.against)
     print(f"# oeg bench --online: oeg through the nodes, {args.step_duration:g} s steps, max_wait_s "
           f"{args.max_wait:g}; offl = oeg's features offline ({args.against or 'not given'}); dl = deadlines")
     print(HEADER, flush=True)
     rows = []
-    for name in problems:
-        pfile = problem_file(data, name)
+    for name, pfile in problems:
         dargs = demo_args(data / args.robot_domain, pfile, data / args.human_domain, args)
         print(f"[online] {name} ...", file=sys.stderr, flush=True)
         row = run_one(name, dargs)
