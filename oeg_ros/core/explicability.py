@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
+from oeg_ros.core import compound
 from oeg_ros.core.errors import ModelError, PlanError
 from oeg_ros.core.model import GroundAction, Model, State, Step, forced_states, validate
 from oeg_ros.core.oracle import Oracle
@@ -108,6 +109,11 @@ class Judge:
         lower = self._lower(model, states, k)
         if not self.naive and self._refuted(model, states, k, lower, slack):
             return False
+        if (self.oracle.compound and not self.naive and not slack
+                and compound.worth_it(self.oracle, model, states[k], states[k + 1], [self.plan[k:]], lower)):
+            verdict = compound.explicable(self.oracle, model, states[k], step, self.plan[k + 1:])
+            if verdict is not None:
+                return verdict
         here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=lower)
         if not here.solvable:
             return False

@@ -64,6 +64,8 @@ class Oracle:
     plan_backend: Backend | None = None
     # Runs map(); by default ``jobs`` threads.
     mapper: Mapper | None = None
+    # Ask a step's two questions as one search (oeg_ros.core.compound; the judge decides when).
+    compound: bool = False
     stats: Stats = field(default_factory=Stats)
 
     def __post_init__(self) -> None:

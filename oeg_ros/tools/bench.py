@@ -99,12 +99,14 @@ def run_strategy(
     naive: bool = False,
     progress: Any = None,
     predict: bool = False,
+    compound: bool = False,
 ) -> Row:
     """Run one strategy with a fresh oracle under a per-run time budget."""
     from oeg_ros.api import make_oracle
     from oeg_ros.core.strategies import Reconciler
 
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
+    oracle.compound = compound  # a step's two questions as one search (oeg_ros.core.compound)
     # The robot's planner proved this plan optimal (robot_call, timed apart
     # as robot_s): a strategy starts from that, as the explainer node starts
     # from the plan its executor sends, and does not prove it again.
@@ -176,6 +178,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--naive-timeout", type=float, default=None,
                    help="seconds per problem for the naive run (default: --timeout)")
     p.add_argument("--json", help="also write the rows to this JSON file")
+    p.add_argument("--compound", action="store_true",
+                   help="ask each step's two questions (h* here, does a_k start an optimal plan) as one search")
     p.add_argument("--per-call", action="store_true",
                    help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
     from oeg_ros.tools.bench_online import add_arguments
@@ -285,7 +289,8 @@ def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namesp
             label = strategy + (" naive" if naive else "")
             job = (name, robot, human, plan, cost, strategy)
             budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
-            opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive}
+            opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive,
+                    "compound": bool(getattr(args, "compound", False)) and not naive}
             if pool is None:
                 print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
                 yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]
