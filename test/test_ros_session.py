@@ -279,3 +279,20 @@ def test_a_step_waiting_when_an_update_leaves_nothing_to_explain_is_ready_at_onc
     s.learn("run-1", [BASE])  # the human now knows everything: no scan is needed
     (clearance,) = s.ready()
     assert clearance.index == 1 and clearance.explanation is None and not s.has_work()
+
+
+def test_a_plan_the_executor_proved_optimal_is_explained_alike_without_proving_the_robot_optimum_again(
+    pair: tuple[Any, Any]
+) -> None:
+    calls: dict[bool, list[bool]] = {False: [], True: []}
+    for optimal in (False, True):
+        def backend(model: Any, state: Any, timeout: float, seen: list[bool] = calls[optimal]) -> Any:
+            seen.append(model == pair[0] and state == pair[0].init)
+            return ucs_backend(model, state, timeout)
+
+        s = session(pair, backend=backend)
+        s.start_plan("run-1", (), PLAN, optimal=optimal)
+        given = run_plan(s, "run-1")
+        assert sorted(given) == [0, 3] and given[3].changes == (BASE,)
+    # Without the flag the first planner call proves M^R's optimum from I; with it that is never asked.
+    assert calls[False][0] and not any(calls[True]) and len(calls[True]) < len(calls[False])

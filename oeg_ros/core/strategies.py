@@ -78,6 +78,7 @@ class Reconciler:
         progress: Callable[[str], None] | None = None,
         naive: bool = False,
         cancelled: Callable[[], bool] | None = None,
+        optimal: bool = False,
     ) -> None:
         self.robot, self.human = robot, human
         self.plan = tuple(plan)
@@ -86,7 +87,9 @@ class Reconciler:
         # With M^R the judge allows each step the robot's own regret, so a plan
         # that is not optimal in M^R is explained per docs/semantics.md (for an
         # optimal one this costs the one h*_R(I) that checking it did already).
-        self.judge = Judge(oracle, self.plan, self.mode, naive=naive, robot=robot)
+        # ``optimal``: the caller knows the plan optimal in M^R from where it judges (an optimal
+        # executor's plan): every robot regret is 0, and no proof of M^R's optimum is needed.
+        self.judge = Judge(oracle, self.plan, self.mode, naive=naive, robot=None if optimal else robot)
         self.delta = delta(robot, human)
         # Vacuous differences change no transition: never candidates, never
         # explained. ``naive`` (the benchmark's baseline) keeps them all.

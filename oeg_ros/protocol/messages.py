@@ -227,6 +227,7 @@ def plan_payload(
     prefix: Sequence[Step] = (),
     replaces: str | None = None,
     reason: str = "",
+    optimal: bool = False,
 ) -> dict[str, Any]:
     payload: dict[str, Any] = {
         "plan_id": plan_id,
@@ -237,6 +238,8 @@ def plan_payload(
     }
     if reason:
         payload["reason"] = reason
+    if optimal:  # proved optimal in M^R from where the prefix left the world (see msg_schemas/plan.json)
+        payload["optimal"] = True
     return payload
 
 

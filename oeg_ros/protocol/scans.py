@@ -38,7 +38,8 @@ def online(rec: Reconciler, offset: int, start: int, known: frozenset[Change], m
 
 def up_front(rec: Reconciler, told: Model, strategy: str, n: int, cancelled: Callable[[], bool]) -> Iterator[Progress]:
     """Yield mce's or mme's one explanation before step 0 (for the human model ``told``), then every step passed."""
-    whole = Reconciler(rec.robot, told, rec.plan, rec.oracle, rec.mode, cancelled=cancelled)
+    whole = Reconciler(rec.robot, told, rec.plan, rec.oracle, rec.mode, cancelled=cancelled,
+                       optimal=rec.judge.regrets is None)
     parts = whole.run(strategy, 0).parts
     if parts:
         yield SubExplanation(0, parts[0].changes, parts[0].minimal)

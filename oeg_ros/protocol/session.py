@@ -33,9 +33,10 @@ from oeg_ros.core.deadline import safe_changes
 from oeg_ros.core.errors import PlanError, PlannerError, UsageError
 from oeg_ros.core.explicability import Mode
 from oeg_ros.core.features import Change, apply_changes, delta
-from oeg_ros.core.model import Model, Step, validate
+from oeg_ros.core.model import Model, Step, forced_states, validate
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.proofs import PlanResult, Status
 from oeg_ros.core.strategies import (
     STRATEGIES,
     Cancelled,
@@ -122,8 +123,12 @@ class Session:
         """Why the last scan stopped early (a planner timeout or error); "" when it did not."""
         return self.schedule.failure
 
-    def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
-        """Adopt a new plan; its scan starts with the next :meth:`work` call (nothing is computed here)."""
+    def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step], optimal: bool = False) -> None:
+        """Adopt a new plan; its scan starts with the next :meth:`work` call (nothing is computed here).
+
+        ``optimal``: the executor proved ``steps`` optimal in M^R from where the prefix left the world, so
+        every robot regret of the steps to explain is 0 and M^R's optimum need not be proved again.
+        """
         with self._lock:
             self.tracker.adopt(plan_id)  # raises for the current, a stale or another run's plan
             self.prefix, self.steps = tuple(prefix), tuple(steps)
@@ -140,7 +145,11 @@ class Session:
                 self._rec, self._scan, self.schedule = None, None, Schedule.complete(self.n)
                 self._log("error", self.broken + "; its steps are cleared without explanations")
                 return
-            self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode)
+            self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode, optimal=optimal)
+            if optimal:  # what the executor proved, the oracle need not prove again
+                here = forced_states(self.robot, full)[len(self.prefix)]
+                cost = validate(self.robot, self.steps, here).cost
+                self.oracle.learn(self.robot, here, PlanResult(Status.SOLVED, cost, self.steps))
             self._restart(0)
 
     def remaining(self) -> list[Change]:

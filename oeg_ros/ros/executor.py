@@ -232,7 +232,8 @@ class RoverExecutor(JsonNode):
                 self.receipts.new_plan(plan_id, len(steps))
                 self.diag.set_count("evicted", self.receipts.evicted)
             self._mark("plan", plan_id)
-            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason))
+            # Optimal: robot_plan checks a given plan optimal, and plans (and replans) with an optimal planner.
+            self.pub_plan(messages.plan_payload(plan_id, steps, cost, executed, replaces, reason, optimal=True))
             self.get_logger().info(f"plan {plan_id}: {len(steps)} steps, cost {cost}")
             failed_at = None
             for index in range(len(steps) + 1):

@@ -116,7 +116,7 @@ class Explainer(JsonNode):
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
-        self.session.start_plan(plan_id, prefix, steps)
+        self.session.start_plan(plan_id, prefix, steps, optimal=payload.get("optimal") is True)
         self._event("plan", time.time(), plan_id=plan_id)
         self._wake.set()
         self._publish_counts()
