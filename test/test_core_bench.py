@@ -36,3 +36,18 @@ def test_bench_without_its_data_is_bad_model_input_naming_the_folder(monkeypatch
     monkeypatch.delenv(ROVERS_ENV)
     assert main(["bench", "--data", str(gone), "--problems", "p01"]) == Exit.BAD_MODEL
     assert str(gone) in capsys.readouterr().err
+
+
+def test_bench_trace_lists_every_planner_call_and_the_compound_query_explains_alike(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rows = tmp_path / "rows.json"
+    for extra in ([], ["--compound"]):
+        code = main(["bench", "--problems", "p01", "--strategies", "oeg", "--jobs", "1", "--timeout", "300",
+                     "--trace", "--json", str(rows), *extra])
+        out = capsys.readouterr().out
+        assert code == Exit.OK
+        (row,) = json.loads(rows.read_text())
+        calls = [line for line in out.splitlines() if line.startswith("    ") and " s  " in line]
+        assert len(calls) == row["planner_calls"] > 0, out
+        assert all(line.split()[0] in ("M^R", "marked") or line.split()[0].startswith("M^H+") for line in calls)
+        assert (row["status"], row["total"]) == ("ok", 1)

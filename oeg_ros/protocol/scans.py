@@ -12,8 +12,11 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
+from oeg_ros.core.errors import PlanError
 from oeg_ros.core.features import Change, mentions
-from oeg_ros.core.model import Model
+from oeg_ros.core.model import Model, Step, forced_states, validate
+from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.proofs import PlanResult, Status
 from oeg_ros.core.strategies import Passed, Progress, Reconciler, SubExplanation, sort_changes
 
 
@@ -51,3 +54,18 @@ def fallback_changes(pool: Iterable[Change], told: frozenset[Change], action: st
     rest = [c for c in pool if c not in told]
     touching = [c for c in rest if mentions(c, action)]
     return sort_changes(touching or rest, action)
+
+
+def unfit(robot: Model, plan_id: str, full: tuple[Step, ...]) -> str | None:
+    """Return why ``full`` (prefix + steps) cannot be explained against ``robot`` at all, or None."""
+    try:
+        v = validate(robot, full)
+    except PlanError as err:
+        return f"plan {plan_id} does not fit the robot model: {err}"
+    return None if v.valid else f"plan {plan_id} is not a valid plan of the explainer's robot model"
+
+
+def learn_optimum(oracle: Oracle, robot: Model, prefix: tuple[Step, ...], steps: tuple[Step, ...]) -> None:
+    """Give the oracle what an optimal executor proved: ``steps`` are optimal in M^R after ``prefix``."""
+    here = forced_states(robot, prefix + steps)[len(prefix)]
+    oracle.learn(robot, here, PlanResult(Status.SOLVED, validate(robot, steps, here).cost, steps))

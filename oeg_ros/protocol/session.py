@@ -10,7 +10,8 @@ explicability scan (:meth:`Reconciler.scan`) advances one step per
 :meth:`Session.work` call, which the explainer node runs on its own thread
 while the robot moves. A PENDING step (:meth:`Session.pending`) is cleared at
 once when the scan has decided it, else as soon as a later :meth:`work` call
-does: the robot never waits for work on steps it has not reached. Every
+does: the robot never waits for work on steps it has not reached, and with
+``max_wait_s`` never longer than that (:meth:`Session.overdue`). Every
 public method takes the session's lock; only the planner work inside
 :meth:`work` runs outside it, so a PENDING callback never waits on a planner.
 
@@ -30,13 +31,12 @@ from contextlib import contextmanager
 from typing import Any
 
 from oeg_ros.core.deadline import safe_changes
-from oeg_ros.core.errors import PlanError, PlannerError, UsageError
+from oeg_ros.core.errors import PlannerError, UsageError
 from oeg_ros.core.explicability import Mode
 from oeg_ros.core.features import Change, apply_changes, delta
-from oeg_ros.core.model import Model, Step, forced_states, validate
+from oeg_ros.core.model import Model, Step
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
-from oeg_ros.core.proofs import PlanResult, Status
 from oeg_ros.core.strategies import (
     STRATEGIES,
     Cancelled,
@@ -52,7 +52,7 @@ from oeg_ros.protocol.messages import (
     StaleMessage,
     changes_from_json,
 )
-from oeg_ros.protocol.scans import Scan, fallback_changes, online, up_front
+from oeg_ros.protocol.scans import Scan, fallback_changes, learn_optimum, online, unfit, up_front
 from oeg_ros.protocol.schedule import Schedule
 from oeg_ros.protocol.tracking import PlanTracker, check_turn
 
@@ -135,21 +135,14 @@ class Session:
             self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
             self.schedule, self._waiting, self._failed_at, self._reasons = Schedule(self.n), None, {}, {}
             full = self.prefix + self.steps
-            try:
-                v = validate(self.robot, full)
-            except PlanError as err:
-                v, self.broken = None, f"plan {plan_id} does not fit the robot model: {err}"
-            if v is not None and not v.valid:
-                self.broken = f"plan {plan_id} is not a valid plan of the explainer's robot model"
+            self.broken = unfit(self.robot, plan_id, full)
             if self.broken:
                 self._rec, self._scan, self.schedule = None, None, Schedule.complete(self.n)
                 self._log("error", self.broken + "; its steps are cleared without explanations")
                 return
             self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode, optimal=optimal)
             if optimal:  # what the executor proved, the oracle need not prove again
-                here = forced_states(self.robot, full)[len(self.prefix)]
-                cost = validate(self.robot, self.steps, here).cost
-                self.oracle.learn(self.robot, here, PlanResult(Status.SOLVED, cost, self.steps))
+                learn_optimum(self.oracle, self.robot, self.prefix, self.steps)
             self._restart(0)
 
     def remaining(self) -> list[Change]:

@@ -100,6 +100,7 @@ def run_strategy(
     progress: Any = None,
     predict: bool = False,
     compound: bool = False,
+    trace: bool = False,
 ) -> Row:
     """Run one strategy with a fresh oracle under a per-run time budget."""
     from oeg_ros.api import make_oracle
@@ -107,6 +108,10 @@ def run_strategy(
 
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
     oracle.compound = compound  # a step's two questions as one search (oeg_ros.core.compound)
+    if trace:
+        from oeg_ros.tools.bench_calls import Trace
+
+        oracle.backend = tracer = Trace(oracle.backend, robot, human)
     # The robot's planner proved this plan optimal (robot_call, timed apart
     # as robot_s): a strategy starts from that, as the explainer node starts
     # from the plan its executor sends, and does not prove it again.
@@ -118,6 +123,8 @@ def run_strategy(
     try:
         res = rec.run(strategy, cost)
     except PlannerError as err:
+        if trace:
+            print("\n".join([f"  {problem} {strategy} planner calls:", *tracer.lines]), flush=True)
         status = "timeout" if err.timeout else f"error: {err}"
         return Row(problem, strategy, mode.value, status, len(plan), planner_calls=oracle.stats.planner_calls,
                    cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start,
@@ -131,6 +138,8 @@ def run_strategy(
         all(p.minimal for p in res.parts),
         cpu_s=round(cpu_seconds() - cpu0, 1),
     )
+    if trace:
+        print("\n".join([f"  {problem} {strategy} planner calls:", *tracer.lines]), flush=True)
     if predict:
         # After the strategy's own figures are taken, within the same budget and oracle
         # (most of its h* queries are cache hits by now).
@@ -180,6 +189,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.add_argument("--compound", action="store_true",
                    help="ask each step's two questions (h* here, does a_k start an optimal plan) as one search")
+    p.add_argument("--trace", action="store_true",
+                   help="print every planner call of each run: the model, the question, seconds and answer")
     p.add_argument("--per-call", action="store_true",
                    help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
     from oeg_ros.tools.bench_online import add_arguments
@@ -290,7 +301,8 @@ def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namesp
             job = (name, robot, human, plan, cost, strategy)
             budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
             opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive,
-                    "compound": bool(getattr(args, "compound", False)) and not naive}
+                    "compound": bool(getattr(args, "compound", False)) and not naive,
+                    "trace": bool(getattr(args, "trace", False))}
             if pool is None:
                 print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
                 yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]

@@ -11,9 +11,10 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Sequence
+from typing import Any
 
 from oeg_ros.core.model import Model, Step, forced_states
-from oeg_ros.core.oracle import Backend, Status
+from oeg_ros.core.oracle import Backend, PlanResult, Status
 
 
 def time_calls(backend: Backend, queries: Sequence[tuple[Model, frozenset[tuple[str, ...]]]],
@@ -46,3 +47,47 @@ def per_call(name: str, robot: Model, human: Model, plan: Sequence[Step], timeou
         f"{name:<8}{'direct':<8}{len(d_t):>6}{statistics.median(d_t):>10.3f}{sum(d_t):>10.1f}"
         f"   same costs: {agree}; won: {wins}; fallbacks: {direct.fallbacks}",
     ]
+
+
+class Trace:
+    """Wrap the oracle's backend and keep one line per real planner call (``oeg bench --trace``).
+
+    Why: a target that is out of reach is out of reach because of some
+    call; this says which (the model as "M^R" or "M^H+n", the question, the
+    seconds, the answer), so the figures can name it.
+    """
+
+    def __init__(self, inner: Any, robot: Model, human: Model) -> None:
+        from oeg_ros.core.features import delta
+
+        self.inner, self.robot, self.human = inner, robot, human
+        self.bounded = getattr(inner, "bounded", False)
+        self._delta = delta
+        self.lines: list[str] = []
+        if hasattr(inner, "below"):
+            self.below = self._below
+
+    def _label(self, model: Model) -> str:
+        if model.actions == self.robot.actions and model.init == self.robot.init and model.goal == self.robot.goal:
+            return "M^R"
+        try:
+            return f"M^H+{len(self._delta(model, self.human))}"
+        except Exception:  # noqa: BLE001 - a marked task (core/compound.py) is no model between the two
+            return "marked"
+
+    def _note(self, model: Model, kind: str, start: float, res: PlanResult) -> PlanResult:
+        cost = "-" if res.cost is None else str(res.cost)
+        self.lines.append(f"    {self._label(model):<8}{kind:<14}{time.monotonic() - start:>8.2f} s  "
+                          f"{res.status.value} {cost}")
+        return res
+
+    def __call__(self, model: Model, state: frozenset[tuple[str, ...]], timeout: float,
+                 known: Any = None) -> PlanResult:
+        start = time.monotonic()
+        if known is not None:
+            return self._note(model, f"h* (ub {known[0]})", start, self.inner(model, state, timeout, known))
+        return self._note(model, "h*", start, self.inner(model, state, timeout))
+
+    def _below(self, model: Model, state: frozenset[tuple[str, ...]], timeout: float, bound: int) -> PlanResult:
+        start = time.monotonic()
+        return self._note(model, f"< {bound}?", start, self.inner.below(model, state, timeout, bound))
