@@ -1,4 +1,8 @@
-"""One search for a step's two questions (core/compound.py): same verdicts as the definition, fewer searches."""
+"""One search for a step's two questions (core/compound.py): same verdicts as the definition, fewer searches.
+
+Both ways are checked against the definition on every model between M^H and M^R: the marked task, and the
+refutation by one bounded search below a greedy shortcut.
+"""
 
 from __future__ import annotations
 
@@ -13,15 +17,22 @@ from oeg_ros.core.explicability import Judge
 from oeg_ros.core.features import apply_changes, delta
 from oeg_ros.core.model import Step, forced_states
 from oeg_ros.core.oracle import Oracle
+from oeg_ros.core.proofs import PlanResult, Status
 
 SCENARIOS = ["keys", "shortcut", "tie-ab", "tie-ba", "travel", "unsolvable", "end-goal", "detour"]
 
 
 class Counting:
-    """The reference search, counting the calls on marked tasks and on plain ones."""
+    """The reference search, counting the calls on marked tasks and on plain ones; ``below`` as DirectBackend's."""
 
     def __init__(self) -> None:
-        self.marked = self.plain = 0
+        self.marked = self.plain = self.below_calls = 0
+
+    def below(self, model: Any, state: Any, timeout: float, bound: int) -> Any:
+        """SOLVED with a plan cheaper than ``bound``, else UNSOLVABLE (the contract of DirectBackend.below)."""
+        self.below_calls += 1
+        res = reference_backend(model, state, timeout)
+        return res if res.cost is not None and res.cost < bound else PlanResult(Status.UNSOLVABLE)
 
     def __call__(self, model: Any, state: Any, timeout: float = 0.0) -> Any:
         if compound.COPY in model.action_map:
@@ -39,14 +50,16 @@ def plan_of(pair: Any) -> tuple[Step, ...]:
     return tuple(res.plan)
 
 
+@pytest.mark.parametrize("greedy", [False, True])
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_the_marked_search_gives_the_definition_s_verdict_on_every_model_between(scenario: Any, name: str) -> None:
+def test_the_marked_search_gives_the_definition_s_verdict_on_every_model_between(scenario: Any, name: str,
+                                                                                 greedy: bool) -> None:
     pair = scenario(name)
     plan = plan_of(pair)
     optimal = pair.name != "detour"  # the detour plan is not optimal in M^R: the judge then needs M^R's regrets
     d = delta(pair.robot, pair.human)
     backend = Counting()
-    oracle = Oracle(backend, timeout=5.0, compound=True)
+    oracle = Oracle(backend, timeout=5.0, compound=not greedy, greedy_refute=greedy)
     judge = Judge(oracle, plan, robot=None if optimal else pair.robot)
     for size in range(len(d) + 1):
         for cs in combinations(d, size):
@@ -55,7 +68,8 @@ def test_the_marked_search_gives_the_definition_s_verdict_on_every_model_between
                 want = explicable_by_definition(model, plan, k, None if optimal else pair.robot)
                 assert judge.explicable(model, k) == want, (name, [c.key for c in cs], k)
     if name == "keys":
-        assert backend.marked > 0  # the one-search path was taken (elsewhere the bounds often settle first)
+        # The one-search path was taken (elsewhere the bounds often settle first).
+        assert (backend.below_calls if greedy else backend.marked) > 0
 
 
 def test_a_step_that_starts_an_optimal_plan_gives_an_odd_optimum_and_one_that_does_not_an_even_one(

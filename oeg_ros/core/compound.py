@@ -83,3 +83,27 @@ def worth_it(oracle: Oracle, model: Model, here: State, nxt: State, hints: Seque
         return False
     low_next, up_next = oracle.bounds(model, nxt, hints=[h[1:] for h in hints])
     return not (low_next == up_next or low_next == math.inf)
+
+
+def refuted(oracle: Oracle, model: Model, plan: Sequence[Step], states: Sequence[State], k: int,
+            lower: int = 0) -> bool:
+    """Tell whether one proof refutes a_k, where the usual path takes two (h*(s_k) exactly, then s_k+1).
+
+    A plan from s_k cheaper than the robot's own rest (the greedy scout finds
+    one in milliseconds when the human has a shortcut) bounds h*(s_k) from
+    above by its cost V; one complete bounded search then proves that
+    nothing from s_k+1 costs less than V − c(a_k) + 1, so
+    c(a_k) + h*(s_k+1) > V ≥ h*(s_k). False means undecided (the usual path
+    goes on with what was learned): nothing cheaper than the robot's rest
+    (h*(s_k) is then exact and cached), or the bounded search found a plan.
+    """
+    here, nxt, cost = states[k], states[k + 1], model.ground(plan[k]).cost
+    low, up = oracle.bounds(model, here, hints=[plan[k:]], lower=lower)
+    if low >= up or up == math.inf:
+        return False
+    if not oracle.cheaper(model, here, int(up), hints=[plan[k:]], lower=lower):
+        return False
+    low, shortcut = oracle.bounds(model, here, hints=[plan[k:]], lower=lower)
+    if shortcut == math.inf or low >= shortcut:
+        return False  # known exactly now: the usual path decides from the cache
+    return not oracle.cheaper(model, nxt, int(shortcut) - cost + 1, hints=[plan[k + 1:]])

@@ -114,6 +114,9 @@ class Judge:
             verdict = compound.explicable(self.oracle, model, states[k], step, self.plan[k + 1:])
             if verdict is not None:
                 return verdict
+        if self.oracle.greedy_refute and not self.naive and not slack and compound.refuted(
+                self.oracle, model, self.plan, states, k, lower):
+            return False
         here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=lower)
         if not here.solvable:
             return False

@@ -66,6 +66,8 @@ class Oracle:
     mapper: Mapper | None = None
     # Ask a step's two questions as one search (oeg_ros.core.compound; the judge decides when).
     compound: bool = False
+    # Refute a step with one proof where a greedy plan shows the human a shortcut (oeg_ros.core.compound.refuted).
+    greedy_refute: bool = True
     stats: Stats = field(default_factory=Stats)
 
     def __post_init__(self) -> None:

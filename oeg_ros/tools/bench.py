@@ -101,6 +101,7 @@ def run_strategy(
     predict: bool = False,
     compound: bool = False,
     trace: bool = False,
+    greedy_refute: bool = True,
 ) -> Row:
     """Run one strategy with a fresh oracle under a per-run time budget."""
     from oeg_ros.api import make_oracle
@@ -108,6 +109,7 @@ def run_strategy(
 
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
     oracle.compound = compound  # a step's two questions as one search (oeg_ros.core.compound)
+    oracle.greedy_refute = greedy_refute
     if trace:
         from oeg_ros.tools.bench_calls import Trace
 
@@ -189,6 +191,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", help="also write the rows to this JSON file")
     p.add_argument("--compound", action="store_true",
                    help="ask each step's two questions (h* here, does a_k start an optimal plan) as one search")
+    p.add_argument("--no-greedy-refute", action="store_true",
+                   help="refute steps the usual way (h* here exactly, then the next state), to compare")
     p.add_argument("--trace", action="store_true",
                    help="print every planner call of each run: the model, the question, seconds and answer")
     p.add_argument("--per-call", action="store_true",
@@ -302,7 +306,8 @@ def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namesp
             budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
             opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive,
                     "compound": bool(getattr(args, "compound", False)) and not naive,
-                    "trace": bool(getattr(args, "trace", False))}
+                    "trace": bool(getattr(args, "trace", False)),
+                    "greedy_refute": not getattr(args, "no_greedy_refute", False)}
             if pool is None:
                 print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
                 yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]
