@@ -84,17 +84,17 @@ def run_one(name: str, dargs: argparse.Namespace) -> OnlineRow:
         dead = run.wait()
     finally:
         run.stop()
-    if run.summary is None:
-        why = "timeout" if dead == "timeout" else f"{dead} died"
-        print(f"[online] {name}: {why}\n{run.tail(dead) if dead and dead != 'timeout' else ''}", file=sys.stderr)
-        return OnlineRow(name, why)
     events = run.events()
     timing = StepClock.from_events(events).figures()
     cut = [e for e in events if e.get("node") == "explainer" and e.get("event") == "cleared"
            and e.get("reason") == "deadline"]
     given = sum(n for e in cut if isinstance(n := e.get("changes"), int))
-    steps, explanations, features, surprises = run.summary[:4]
-    return OnlineRow(name, "ok", steps, explanations, features, None, len(cut), given, timing.first_clearance_s,
+    status, summary = "ok", run.summary or (0, 0, 0, 0)
+    if run.summary is None:  # the robot's figures still count; the mock human's are missing
+        status = "timeout" if dead == "timeout" else f"{dead} died"
+        print(f"[online] {name}: {status}\n{run.tail(dead) if dead and dead != 'timeout' else ''}", file=sys.stderr)
+    steps, explanations, features, surprises = summary[:4]
+    return OnlineRow(name, status, steps, explanations, features, None, len(cut), given, timing.first_clearance_s,
                      round(timing.waited_s, 2), round(timing.longest_wait_s, 2), timing.run_s, surprises)
 
 
