@@ -185,3 +185,23 @@ def test_safe_changes_rest_only_on_completed_checks(pair: Any) -> None:
     # What the human knows already is never given again, and a proof for another step does not count.
     assert safe_changes(rec, {CALIBRATED}, 3).changes == (BASE,)
     assert safe_changes(rec, set(rec.relevant), 3).changes == ()
+
+
+# -- the flag on the command line -----------------------------------------------------------
+
+
+def test_demo_and_online_bench_hand_the_wait_bound_to_the_explainer_and_refuse_a_negative_one(tmp_path: Any) -> None:
+    import argparse
+
+    from oeg_ros.core.errors import Exit
+    from oeg_ros.tools.bench_online import demo_args
+    from oeg_ros.tools.cli import build_parser, main
+    from oeg_ros.tools.demo import commands
+
+    assert "max_wait_s:=2.0" in commands(build_parser().parse_args(["demo", "--max-wait", "2"]))["explainer"]
+    assert "max_wait_s:=0.0" in commands(build_parser().parse_args(["demo"]))["explainer"]  # off by default
+    bench = argparse.Namespace(planner="symk", timeout=60.0, step_duration=1.0, max_wait=2.0, run_timeout=99.0,
+                               domain_id=None)
+    online = demo_args(tmp_path / "d.pddl", tmp_path / "p.pddl", tmp_path / "h.pddl", bench)
+    assert (online.max_wait, online.step_duration, online.strategy) == (2.0, 1.0, "oeg")
+    assert main(["demo", "--max-wait", "-1"]) == Exit.USAGE
