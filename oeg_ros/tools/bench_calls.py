@@ -68,12 +68,13 @@ class Trace:
             self.below = self._below
 
     def _label(self, model: Model) -> str:
+        from oeg_ros.core.compound import COPY
+
+        if COPY in model.action_map:
+            return "marked"  # core/compound.py's task: no model between the two
         if model.actions == self.robot.actions and model.init == self.robot.init and model.goal == self.robot.goal:
             return "M^R"
-        try:
-            return f"M^H+{len(self._delta(model, self.human))}"
-        except Exception:  # noqa: BLE001 - a marked task (core/compound.py) is no model between the two
-            return "marked"
+        return f"M^H+{len(self._delta(model, self.human))}"
 
     def _note(self, model: Model, kind: str, start: float, res: PlanResult) -> PlanResult:
         cost = "-" if res.cost is None else str(res.cost)
