@@ -19,6 +19,7 @@ nav:
   - The ROS interface: ros.md
   - Running beside PlanSys2: plansys2.md
   - What the executor does, in words: events.md
+  - A bound on every wait: deadlines.md
   - Semantics: semantics.md
   - Narration on any domain: lexicon.md
   - Asking the robot: questions.md

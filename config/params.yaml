@@ -35,6 +35,7 @@ explainer:
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any (docs/ros.md)
     timeline_file: ""           # append the scan's work intervals as JSON lines; "": off
     question_budget_s: 30.0     # planner seconds one why-not answer may take; then "not sure"
+    max_wait_s: 0.0             # longest wait of a step for its check, then a safe explanation (docs/deadlines.md); 0: none
     autostart: true
 
 mock_human:

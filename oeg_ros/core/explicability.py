@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
+from oeg_ros.core import compound
 from oeg_ros.core.errors import ModelError, PlanError
 from oeg_ros.core.model import GroundAction, Model, State, Step, forced_states, validate
 from oeg_ros.core.oracle import Oracle
@@ -77,6 +78,14 @@ class Judge:
             self._memo[key] = self._explicable(model, k)
         return self._memo[key]
 
+    def proved(self, model: Model, k: int) -> bool | None:
+        """Return what a completed check of step ``k`` in ``model`` decided, without checking (None: never checked).
+
+        A safe explanation under a deadline may rest only on checks already
+        done (docs/deadlines.md); the memo holds exactly those.
+        """
+        return self._memo.get(((model.actions, model.init, model.goal), k))
+
     def first_inexplicable(self, model: Model, start: int = 0, stop: int | None = None) -> int | None:
         """Return the first step in ``start..stop`` (inclusive, default the end) not explicable."""
         last = self.n if stop is None else stop
@@ -100,6 +109,14 @@ class Judge:
         slack = self.regret(k)
         lower = self._lower(model, states, k)
         if not self.naive and self._refuted(model, states, k, lower, slack):
+            return False
+        if (self.oracle.compound and not self.naive and not slack
+                and compound.worth_it(self.oracle, model, states[k], states[k + 1], [self.plan[k:]], lower)):
+            verdict = compound.explicable(self.oracle, model, states[k], step, self.plan[k + 1:])
+            if verdict is not None:
+                return verdict
+        if self.oracle.greedy_refute and not self.naive and not slack and compound.refuted(
+                self.oracle, model, self.plan, states, k, lower):
             return False
         here = self.oracle.h(model, states[k], hints=[self.plan[k:]], lower=lower)
         if not here.solvable:

@@ -233,6 +233,7 @@ def plan_payload(
     replaces: str | None = None,
     reason: str = "",
     words: Callable[[Step], str] | None = None,
+    optimal: bool = False,
 ) -> dict[str, Any]:
     """The /plan message; with ``words`` (a narrator's action_phrase) each step says itself in words too."""
     payload: dict[str, Any] = {
@@ -244,6 +245,8 @@ def plan_payload(
     }
     if reason:
         payload["reason"] = reason
+    if optimal:  # proved optimal in M^R from where the prefix left the world (see msg_schemas/plan.json)
+        payload["optimal"] = True
     return payload
 
 

@@ -10,7 +10,8 @@ explicability scan (:meth:`Reconciler.scan`) advances one step per
 :meth:`Session.work` call, which the explainer node runs on its own thread
 while the robot moves. A PENDING step (:meth:`Session.pending`) is cleared at
 once when the scan has decided it, else as soon as a later :meth:`work` call
-does: the robot never waits for work on steps it has not reached. Every
+does: the robot never waits for work on steps it has not reached, and with
+``max_wait_s`` never longer than that (:meth:`Session.overdue`). Every
 public method takes the session's lock; only the planner work inside
 :meth:`work` runs outside it, so a PENDING callback never waits on a planner.
 
@@ -23,15 +24,17 @@ the prefix happen, so explicability is judged from where it left the world.
 from __future__ import annotations
 
 import threading
+import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-from oeg_ros.core.errors import PlanError, PlannerError, UsageError
+from oeg_ros.core.deadline import safe_changes
+from oeg_ros.core.errors import PlannerError, UsageError
 from oeg_ros.core.explicability import Mode
 from oeg_ros.core.features import Change, apply_changes, delta
-from oeg_ros.core.model import Model, Step, validate
+from oeg_ros.core.model import Model, Step
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.core.strategies import (
@@ -49,7 +52,7 @@ from oeg_ros.protocol.messages import (
     StaleMessage,
     changes_from_json,
 )
-from oeg_ros.protocol.scans import Scan, fallback_changes, online, up_front
+from oeg_ros.protocol.scans import Scan, fallback_changes, learn_optimum, online, unfit, up_front
 from oeg_ros.protocol.schedule import Schedule
 from oeg_ros.protocol.tracking import PlanTracker, check_turn
 
@@ -73,6 +76,8 @@ class Session:
         narrator: Narrator | None = None,
         log: Log | None = None,
         follow: str = "",
+        max_wait_s: float = 0.0,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if strategy not in NODE_STRATEGIES:
             raise UsageError(f"unknown strategy {strategy!r}; choose one of {', '.join(NODE_STRATEGIES)}")
@@ -91,10 +96,16 @@ class Session:
         self.broken: str | None = None  # why the current plan cannot be explained at all
         self.timeouts = 0
         self.planner_errors = 0
+        # The wait bound (docs/deadlines.md): 0 means none. ``clock`` is injected so tests need no sleeps.
+        self.max_wait_s, self._clock = max(0.0, float(max_wait_s)), clock
+        self.deadlines = 0  # steps cleared with a safe explanation because their check ran out of time
+        self.deadline_features = 0  # the changes those explanations gave
+        self._since = 0.0  # when the waiting step was first requested
         self._rec: Reconciler | None = None
         self._scan: Scan | None = None
         self._waiting: int | None = None  # the PENDING step the scan has not decided yet
         self._failed_at: dict[int, str] = {}  # steps given a fallback, and why
+        self._reasons: dict[int, str] = {}  # why a step's explanation is not minimal: "deadline" or "planner"
         self._lock = threading.RLock()
         self._log: Log = log or (lambda _level, _msg: None)
 
@@ -112,25 +123,26 @@ class Session:
         """Why the last scan stopped early (a planner timeout or error); "" when it did not."""
         return self.schedule.failure
 
-    def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step]) -> None:
-        """Adopt a new plan; its scan starts with the next :meth:`work` call (nothing is computed here)."""
+    def start_plan(self, plan_id: str, prefix: Sequence[Step], steps: Sequence[Step], optimal: bool = False) -> None:
+        """Adopt a new plan; its scan starts with the next :meth:`work` call (nothing is computed here).
+
+        ``optimal``: the executor proved ``steps`` optimal in M^R from where the prefix left the world, so
+        every robot regret of the steps to explain is 0 and M^R's optimum need not be proved again.
+        """
         with self._lock:
             self.tracker.adopt(plan_id)  # raises for the current, a stale or another run's plan
             self.prefix, self.steps = tuple(prefix), tuple(steps)
             self.given, self.earlier, self.cleared, self.broken = {}, {}, set(), None
-            self.schedule, self._waiting, self._failed_at = Schedule(self.n), None, {}
+            self.schedule, self._waiting, self._failed_at, self._reasons = Schedule(self.n), None, {}, {}
             full = self.prefix + self.steps
-            try:
-                v = validate(self.robot, full)
-            except PlanError as err:
-                v, self.broken = None, f"plan {plan_id} does not fit the robot model: {err}"
-            if v is not None and not v.valid:
-                self.broken = f"plan {plan_id} is not a valid plan of the explainer's robot model"
+            self.broken = unfit(self.robot, plan_id, full)
             if self.broken:
                 self._rec, self._scan, self.schedule = None, None, Schedule.complete(self.n)
                 self._log("error", self.broken + "; its steps are cleared without explanations")
                 return
-            self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode)
+            self._rec = Reconciler(self.robot, self.human, full, self.oracle, self.mode, optimal=optimal)
+            if optimal:  # what the executor proved, the oracle need not prove again
+                learn_optimum(self.oracle, self.robot, self.prefix, self.steps)
             self._restart(0)
 
     def remaining(self) -> list[Change]:
@@ -223,7 +235,7 @@ class Session:
         pool = self._rec.relevant if self._rec is not None else tuple(self.delta)
         fallback = fallback_changes(pool, told, self.steps[j].action if j < self.n else None)
         self.schedule = self.schedule.advanced(SubExplanation(j, fallback, minimal=False)).failed(str(err))
-        self._failed_at[j] = str(err)
+        self._failed_at[j], self._reasons[j] = str(err), "planner"
         if not self.schedule.done:
             failure = self.schedule.failure
             self._restart(j + 1, told | set(fallback))
@@ -242,6 +254,29 @@ class Session:
         """Return the clearance of the waiting step if it is decided now (e.g. an update left nothing to scan)."""
         with self._lock:
             return self._answer_waiting()
+
+    def overdue(self) -> tuple[Clearance, ...]:
+        """Clear the waiting step with a safe explanation once it has waited ``max_wait_s`` (docs/deadlines.md).
+
+        For the node's timer: no planner call. The scan in flight is
+        superseded and a new one goes on from the human model as it now
+        stands; the planner call it was in still ends in the oracle's cache.
+        """
+        with self._lock:
+            w = self._waiting
+            if w is None or not self.max_wait_s or self._clock() - self._since < self.max_wait_s:
+                return ()
+            if self.schedule.decided(w) or self._rec is None:
+                return self._answer_waiting()
+            self._waiting = None
+            safe = safe_changes(self._rec, self.known, len(self.prefix) + w)
+            self.deadlines, self.deadline_features = self.deadlines + 1, self.deadline_features + len(safe.changes)
+            self._log("warn", f"plan {self.plan_id}: step {w} undecided after {self.max_wait_s:g} s; safe explanation "
+                      f"({len(safe.changes)} changes, {'proved' if safe.proved else 'all untold'})")
+            self.schedule = self.schedule.restarted(w).advanced(SubExplanation(w, safe.changes, minimal=False))
+            self._reasons[w] = "deadline"
+            self._restart(w + 1, self.known | set(safe.changes))
+            return (self._clear(w),)
 
     def _answer_waiting(self) -> tuple[Clearance, ...]:
         w = self._waiting
@@ -335,7 +370,8 @@ class Session:
             if index in self.cleared:
                 raise DuplicateMessage(f"step {index} of plan {plan_id} is already cleared")
             if not self.schedule.decided(index):
-                self._waiting = index
+                if self._waiting != index:  # a re-announcement keeps the first request's time
+                    self._waiting, self._since = index, self._clock()
                 return None
             return self._clear(index)
 
@@ -356,13 +392,16 @@ class Session:
         part = self.schedule.at(index)
         changes = tuple(c for c in part.changes if c not in self.known) if part is not None else ()
         minimal = part is None or part.minimal
-        if index in self._failed_at:
+        reason = "" if minimal else self._reasons.get(index, "no_subset")
+        if reason == "planner":
             message = f"planner failed ({self._failed_at[index]}); fallback explanation, not minimal"
+        elif reason == "deadline":
+            message = f"step {index} was not decided within {self.max_wait_s:g} s; safe explanation, not minimal"
         self.cleared.add(index)
         if not changes:
             return Clearance(plan_id, index, None, message, self.earlier.get(index, ()))
         sentence = self.narrator.sentence(changes, step, self.prefix + self.steps)
-        expl = Explanation(plan_id, index, step, tuple(changes), sentence, self.strategy, minimal)
+        expl = Explanation(plan_id, index, step, tuple(changes), sentence, self.strategy, minimal, reason)
         self.known.update(changes)
         self.given[index] = expl
         return Clearance(plan_id, index, expl, message)

@@ -29,6 +29,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from oeg_ros import api
+from oeg_ros.core.errors import UsageError
 from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol import answers, messages
@@ -53,13 +54,18 @@ class Explainer(JsonNode):
         self._wake, self._stop = threading.Event(), threading.Event()
         self._asked: queue.Queue[answers.Prepared | None] = queue.Queue(maxsize=QUEUED_QUESTIONS)
         self._answerer: threading.Thread | None = None
+        self._deadline_timer: Any = None
 
     def configure(self) -> None:
         """Read the parameters and both models; open the topics this node publishes."""
         self.params()  # declare all of the table's parameters for this node at once (ros2 param list)
         follow, timeline = self.param("follow_run"), self.param("timeline_file")
         self.question_budget = self.param("question_budget_s")
+        max_wait = self.param("max_wait_s")
+        if max_wait < 0:
+            raise UsageError(f"max_wait_s must be >= 0, not {max_wait:g}")
         self.session = session_from_params(self, self._given_oracle, logger_of(self), follow=follow)
+        self.session.max_wait_s = float(max_wait)
         self.oracle = self.session.oracle
         self.pub_explanation = self.json_publisher("/explanation")
         self.pub_status = self.json_publisher("/explainer/status")
@@ -83,6 +89,9 @@ class Explainer(JsonNode):
             self.json_subscription("/plan_step", self.on_step)
             self.json_subscription("/human_model/update", self._update)
             self.json_subscription("/human/question", self._question)
+        if self.session.max_wait_s and self._deadline_timer is None:
+            # A timer callback, not the scan thread: the scan thread may be inside a long planner call.
+            self._deadline_timer = self.create_timer(min(0.1, self.session.max_wait_s / 4), self._overdue)
         if self._scanner is None or not self._scanner.is_alive():
             self._stop.clear()
             self._scanner = threading.Thread(target=self._scan_loop, name="explainer-scan", daemon=True)
@@ -140,7 +149,7 @@ class Explainer(JsonNode):
     def _plan(self, payload: dict[str, Any]) -> None:
         plan_id, prefix, steps = messages.plan_from_payload(payload)
         self.get_logger().info(f"new plan {plan_id}: {len(steps)} steps after {len(prefix)} executed")
-        self.session.start_plan(plan_id, prefix, steps)
+        self.session.start_plan(plan_id, prefix, steps, optimal=payload.get("optimal") is True)
         self._tell(self.told_events.plan(plan_id, prefix, steps, payload.get("replaces")))
         self._event("plan", time.time(), plan_id=plan_id)
         self._wake.set()
@@ -172,6 +181,12 @@ class Explainer(JsonNode):
             raise
         self._wake.set()  # the record may have restarted the scan
         if clearance is not None:
+            self._publish(clearance)
+
+    def _overdue(self) -> None:
+        """Clear a step that waited ``max_wait_s`` with a safe explanation (cheap: no planner call)."""
+        for clearance in self.session.overdue():
+            self._wake.set()  # the scan restarted from the new human model
             self._publish(clearance)
 
     def _question(self, payload: dict[str, Any]) -> None:
@@ -247,10 +262,14 @@ class Explainer(JsonNode):
             self.get_logger().info(f"step {index}: {expl.sentence}")
             self.diag.count("explanations")
         self.pub_status(clearance.status_payload())
-        self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None)
+        self._event("cleared", time.time(), plan_id=plan_id, index=index, explained=expl is not None,
+                    changes=len(expl.changes) if expl else 0, reason=expl.reason if expl else "")
         with self._reporting:
             self._publish_counts()
-            if expl is not None and not expl.minimal and clearance.message:
+            if expl is not None and expl.reason == "deadline":
+                self.diag.count("deadlines")
+                self.diag.count("deadline_features", len(expl.changes))
+            elif expl is not None and not expl.minimal and clearance.message:
                 self.get_logger().warning(f"plan {plan_id} step {index}: {clearance.message}")
                 self.diag.count("fallbacks")
                 self.diag.report(DiagnosticStatus.WARN, f"plan {plan_id} step {index}: {clearance.message}")

@@ -102,7 +102,7 @@ class MockHuman(JsonNode):
             self.say(transcript.event_line(payload["sentence"]))  # what the robot did: nothing about its model
             return
         changes = messages.changes_from_json(payload["changes"])
-        note = {"sentence": payload["sentence"], "minimal": payload["minimal"]}
+        note = {"sentence": payload["sentence"], "minimal": payload["minimal"], "reason": payload.get("reason", "")}
         try:
             self.observer.receive(payload["plan_id"], payload["step"]["index"], changes, note,
                                   late=bool(payload.get("late")))

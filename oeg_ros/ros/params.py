@@ -107,6 +107,8 @@ PARAMS: tuple[ParamSpec, ...] = (
       "adopted; '*': any run, the latest plan takes over", (EXPLAINER, HUMAN)),
     P("timeline_file", "", "append the scan's work intervals as JSON lines (empty: off; oeg demo --timeline "
       "draws them)", (EXPLAINER,)),
+    P("max_wait_s", 0.0, "longest wait of a PENDING step for its check; past it the step is cleared with a safe "
+      "explanation, not minimal (docs/deadlines.md); 0: no bound", (EXPLAINER,)),
     P("question_budget_s", QUESTION_BUDGET_S, "planner seconds one why-not answer may take; past them the answer "
       "says it is not sure", (EXPLAINER,)),
     # -- rover_executor -------------------------------------------------------------------------------------

@@ -99,12 +99,21 @@ def run_strategy(
     naive: bool = False,
     progress: Any = None,
     predict: bool = False,
+    compound: bool = False,
+    trace: bool = False,
+    greedy_refute: bool = True,
 ) -> Row:
     """Run one strategy with a fresh oracle under a per-run time budget."""
     from oeg_ros.api import make_oracle
     from oeg_ros.core.strategies import Reconciler
 
     oracle = make_oracle(planner, timeout, jobs, naive=naive)
+    oracle.compound = compound  # a step's two questions as one search (oeg_ros.core.compound)
+    oracle.greedy_refute = greedy_refute
+    if trace:
+        from oeg_ros.tools.bench_calls import Trace
+
+        oracle.backend = tracer = Trace(oracle.backend, robot, human)
     # The robot's planner proved this plan optimal (robot_call, timed apart
     # as robot_s): a strategy starts from that, as the explainer node starts
     # from the plan its executor sends, and does not prove it again.
@@ -116,6 +125,8 @@ def run_strategy(
     try:
         res = rec.run(strategy, cost)
     except PlannerError as err:
+        if trace:
+            print("\n".join([f"  {problem} {strategy} planner calls:", *tracer.lines]), flush=True)
         status = "timeout" if err.timeout else f"error: {err}"
         return Row(problem, strategy, mode.value, status, len(plan), planner_calls=oracle.stats.planner_calls,
                    cache_hits=oracle.stats.cache_hits + oracle.stats.bound_hits, wall_s=time.monotonic() - start,
@@ -129,6 +140,8 @@ def run_strategy(
         all(p.minimal for p in res.parts),
         cpu_s=round(cpu_seconds() - cpu0, 1),
     )
+    if trace:
+        print("\n".join([f"  {problem} {strategy} planner calls:", *tracer.lines]), flush=True)
     if predict:
         # After the strategy's own figures are taken, within the same budget and oracle
         # (most of its h* queries are cache hits by now).
@@ -176,8 +189,17 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--naive-timeout", type=float, default=None,
                    help="seconds per problem for the naive run (default: --timeout)")
     p.add_argument("--json", help="also write the rows to this JSON file")
+    p.add_argument("--compound", action="store_true",
+                   help="ask each step's two questions (h* here, does a_k start an optimal plan) as one search")
+    p.add_argument("--no-greedy-refute", action="store_true",
+                   help="refute steps the usual way (h* here exactly, then the next state), to compare")
+    p.add_argument("--trace", action="store_true",
+                   help="print every planner call of each run: the model, the question, seconds and answer")
     p.add_argument("--per-call", action="store_true",
                    help="time h* from every state of the robot's plan, via unified-planning and direct (no strategies)")
+    from oeg_ros.tools.bench_online import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -196,6 +218,10 @@ def main(args: argparse.Namespace) -> int:
               f"{'calls':>7}{'hits':>7}{'wall_s':>9}{'cpu_s':>8}{'robot_s':>9}{'x_robot':>8}{'peer_s':>8}{'x_peer':>8}")
     if args.per_call:
         return _per_call(data, args)
+    if args.online:
+        from oeg_ros.tools import bench_online
+
+        return bench_online.main(args, data, [(n, problem_file(data, n)) for n in expand_problems(args.problems)])
     print(header, flush=True)
     t0 = time.monotonic()
     pool = None
@@ -278,7 +304,10 @@ def _runs(loaded: list[Any], todo: list[tuple[str, bool]], args: argparse.Namesp
             label = strategy + (" naive" if naive else "")
             job = (name, robot, human, plan, cost, strategy)
             budget = args.naive_timeout if naive and args.naive_timeout is not None else args.timeout
-            opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive}
+            opts = {"planner": args.planner, "timeout": budget, "mode": mode, "naive": naive,
+                    "compound": bool(getattr(args, "compound", False)) and not naive,
+                    "trace": bool(getattr(args, "trace", False)),
+                    "greedy_refute": not getattr(args, "no_greedy_refute", False)}
             if pool is None:
                 print(f"[bench {time.monotonic() - t0:7.1f}s] {name} {label} ...", file=sys.stderr, flush=True)
                 yield name, label, robot_s, run_strategy(*job, jobs=args.jobs, **opts)  # type: ignore[arg-type]

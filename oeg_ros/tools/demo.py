@@ -53,6 +53,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--phrases", default=None, help="YAML narration phrases (default: the demo's, on the demo models)")
     p.add_argument("--planner", choices=PLANNERS, default=node("planner"))
     p.add_argument("--planner-timeout", type=positive_float, default=120.0, help="seconds per planner call")
+    p.add_argument("--max-wait", type=float, default=0.0, metavar="SECONDS",
+                   help="longest wait of a step for its check; past it the explainer gives a safe explanation, "
+                        "not minimal (docs/deadlines.md); 0: no bound")
     p.add_argument("--step-duration", type=float, default=ex("step_duration_s"), help="simulated seconds per step")
     p.add_argument("--fail-at-step", type=int, default=ex("fail_at_step"),
                    help="inject a failure at this step (replan)")
@@ -139,7 +142,8 @@ def commands(args: argparse.Namespace, logs: Path | None = None) -> dict[str, li
     out = {
         "explainer": node_command("explainer") + ros_args(
             {**models, **human, **planning, "strategy": args.strategy, "explicability": args.explicability,
-             "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"]}),
+             "phrases": "auto" if args.phrases is None else args.phrases, "timeline_file": timeline["explainer"],
+             "max_wait_s": float(getattr(args, "max_wait", 0.0))}),
         "mock_human": node_command("mock_human") + ros_args(
             {**models, **human, **planning, "explicability": args.explicability, "transcript": True}),
     }
@@ -180,8 +184,8 @@ def plansys2_commands(args: argparse.Namespace, models: dict[str, object], human
 class Demo:
     """The three processes, the relayed transcript and the summary it ends with."""
 
-    def __init__(self, args: argparse.Namespace) -> None:
-        self.args = args
+    def __init__(self, args: argparse.Namespace, quiet: bool = False) -> None:
+        self.args, self.quiet = args, quiet  # quiet: parse the transcript without printing it (oeg bench --online)
         self.tmp = tempfile.TemporaryDirectory(prefix="oeg-demo-")
         self.env = demo_env(args.domain_id, self.tmp.name)
         self.procs: dict[str, subprocess.Popen[str]] = {}
@@ -221,7 +225,8 @@ class Demo:
         stream = self.procs["mock_human"].stdout
         assert stream is not None
         for line in stream:
-            print(line.rstrip("\n"), flush=True)
+            if not self.quiet:
+                print(line.rstrip("\n"), flush=True)
             m = SUMMARY.match(line.strip())
             if m:
                 self.summary = tuple(int(x or 0) for x in m.groups())
@@ -285,6 +290,9 @@ def run(args: argparse.Namespace) -> int:
     # 0..232 is what ROS accepts on Linux; 102..232 can meet ephemeral ports, hence the random default's range.
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         print("oeg demo: error: --domain-id must be within 0..232 (the range ROS accepts on Linux)", file=sys.stderr)
+        return Exit.USAGE
+    if args.max_wait < 0:
+        print("oeg demo: error: --max-wait must be >= 0 (0: no bound)", file=sys.stderr)
         return Exit.USAGE
     if args.record and not Path(args.record).resolve().parent.is_dir():
         print(f"oeg demo: error: cannot record to {args.record}: its folder does not exist", file=sys.stderr)
