@@ -21,16 +21,9 @@ from oeg_ros.human.observer import Observer
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.plansys2 import Event, Follower, Item
 from oeg_ros.protocol.tracking import is_older
+from oeg_ros.ros import plansys2 as ps2  # PlanSys2's topic names and QoS: ps2.EXECUTING_PLAN, ...
 from oeg_ros.ros.common import Worker
-from oeg_ros.ros.plansys2 import (
-    ACTION_EXECUTION_INFO,
-    ACTION_EXECUTION_INFO_QOS,
-    EXECUTING_PLAN,
-    EXECUTING_PLAN_QOS,
-    items_of,
-    msg_types,
-    report_of,
-)
+from oeg_ros.ros.plansys2 import items_of, msg_types, report_of
 
 MAX_HANDLED = 20000  # explainer statuses kept (steps of the current and newer plans)
 
@@ -59,8 +52,8 @@ class Plansys2Watch:
         self.follower = Follower()
         self.steps: dict[str, tuple[Step, ...]] = {}
         self.handled: dict[tuple[str, int], dict[str, Any]] = {}  # the explainer's word on each step
-        node.create_subscription(Plan, EXECUTING_PLAN, self.on_plan, EXECUTING_PLAN_QOS)
-        node.create_subscription(Info, ACTION_EXECUTION_INFO, self.on_info, ACTION_EXECUTION_INFO_QOS)
+        node.create_subscription(Plan, ps2.EXECUTING_PLAN, self.on_plan, ps2.EXECUTING_PLAN_QOS)
+        node.create_subscription(Info, ps2.ACTION_EXECUTION_INFO, self.on_info, ps2.ACTION_EXECUTION_INFO_QOS)
         node.json_subscription("/explainer/status",
                                lambda p: self._worker().put("/explainer/status", self._status, p))
 
@@ -71,7 +64,7 @@ class Plansys2Watch:
 
     # -- callbacks ------------------------------------------------------------------------
     def on_plan(self, msg: Any) -> None:
-        self.node.guard(EXECUTING_PLAN, self._adopt, items_of(msg))
+        self.node.guard(ps2.EXECUTING_PLAN, self._adopt, items_of(msg))
 
     def _adopt(self, items: list[Item]) -> None:
         new = self.follower.plan(items)
@@ -87,7 +80,7 @@ class Plansys2Watch:
         self._worker().put("/plan", self.node._plan, messages.plan_payload(new.plan_id, new.steps, cost, new.prefix))
 
     def on_info(self, msg: Any) -> None:
-        self.node.guard(ACTION_EXECUTION_INFO, self._report, *report_of(msg))
+        self.node.guard(ps2.ACTION_EXECUTION_INFO, self._report, *report_of(msg))
 
     def _report(self, full_name: str, action: str, args: list[str], status: int, message: str) -> None:
         for event in self.follower.report(full_name, action, args, status, message):

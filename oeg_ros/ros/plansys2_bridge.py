@@ -40,21 +40,10 @@ from oeg_ros.protocol import messages
 from oeg_ros.protocol.event_words import EventWords
 from oeg_ros.protocol.events import Told, TraceFollower
 from oeg_ros.protocol.plansys2 import Event, Follower, NewPlan, quality_of
+from oeg_ros.ros import plansys2 as ps2  # PlanSys2's topic names and QoS: ps2.EXECUTING_PLAN, ...
 from oeg_ros.ros.common import JsonNode, Worker, main_for
 from oeg_ros.ros.explainer import logger_of, session_from_params
-from oeg_ros.ros.plansys2 import (
-    ACTION_EXECUTION_INFO,
-    ACTION_EXECUTION_INFO_QOS,
-    EXECUTING_PLAN,
-    EXECUTING_PLAN_QOS,
-    EXECUTION_TRACE,
-    EXECUTION_TRACE_QOS,
-    event_of,
-    items_of,
-    msg_types,
-    report_of,
-    trace_type,
-)
+from oeg_ros.ros.plansys2 import event_of, items_of, msg_types, report_of, trace_type
 
 
 class Plansys2Bridge(JsonNode):
@@ -82,14 +71,14 @@ class Plansys2Bridge(JsonNode):
             trace_wait_s=self.param("event_trace_wait_s"), max_age_s=self.param("event_max_age_s"))
         # What was told (latched, while its writer is up): not told again.
         self.json_subscription("/explanation", self._heard)
-        self.create_subscription(Plan, plan_topic, self.on_plan, EXECUTING_PLAN_QOS)
-        self.create_subscription(Info, info_topic, self.on_info, ACTION_EXECUTION_INFO_QOS)
+        self.create_subscription(Plan, plan_topic, self.on_plan, ps2.EXECUTING_PLAN_QOS)
+        self.create_subscription(Info, info_topic, self.on_info, ps2.ACTION_EXECUTION_INFO_QOS)
         Trace = trace_type()
         if Trace is None:
             self.get_logger().info("plansys2_msgs has no ExecutionEvent (PlanSys2 before its trace): "
                                    "failures are told from action_execution_info alone")
         else:
-            self.create_subscription(Trace, trace_topic, self.on_trace, EXECUTION_TRACE_QOS)
+            self.create_subscription(Trace, trace_topic, self.on_trace, ps2.EXECUTION_TRACE_QOS)
         self.create_timer(0.25, self._poll_events)
         if self.param("warm_up"):
             self.worker.put("warm-up", self._warm_up)
@@ -100,14 +89,14 @@ class Plansys2Bridge(JsonNode):
 
     # -- callbacks: convert and hand over -----------------------------------------------
     def on_plan(self, msg: Any) -> None:
-        self.guard(EXECUTING_PLAN, self._adopt, items_of(msg))
+        self.guard(ps2.EXECUTING_PLAN, self._adopt, items_of(msg))
 
     def _adopt(self, items: list[Any]) -> None:
         new = self.follower.plan(items)
         if new is None:
             self.get_logger().info("PlanSys2 published an empty plan: the executor stopped or found no plan")
             return
-        self.worker.put(EXECUTING_PLAN, self._start, new)
+        self.worker.put(ps2.EXECUTING_PLAN, self._start, new)
         self._tell(self.trace.new_plan(new.plan_id, new.replaced_left, new.steps))
 
     def _now(self) -> int:
@@ -115,7 +104,7 @@ class Plansys2Bridge(JsonNode):
         return int(self.get_clock().now().nanoseconds)
 
     def on_trace(self, msg: Any) -> None:
-        self.guard(EXECUTION_TRACE, self._trace, msg)
+        self.guard(ps2.EXECUTION_TRACE, self._trace, msg)
 
     def _trace(self, msg: Any) -> None:
         self._tell(self.trace.take(event_of(msg), self._now()))
@@ -140,14 +129,14 @@ class Plansys2Bridge(JsonNode):
     def on_info(self, msg: Any) -> None:
         # The follower is updated here, at once: lateness is judged by what the executor has reported
         # when an explanation goes out, not by when the worker gets to the report.
-        self.guard(ACTION_EXECUTION_INFO, self._report, *report_of(msg))
+        self.guard(ps2.ACTION_EXECUTION_INFO, self._report, *report_of(msg))
 
     def _report(self, full_name: str, action: str, args: list[str], status: int, message: str) -> None:
         for event in self.follower.report(full_name, action, args, status, message):
             if event.kind == "failed":
                 step = self.follower.step(event.plan_id, event.index)
                 self._tell(self.trace.report_failed(event.plan_id, event.index, step, event.message, self._now()))
-            self.worker.put(ACTION_EXECUTION_INFO, self._event, event)
+            self.worker.put(ps2.ACTION_EXECUTION_INFO, self._event, event)
 
     # -- worker jobs ----------------------------------------------------------------------
     def _warm_up(self) -> None:

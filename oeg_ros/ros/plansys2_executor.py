@@ -35,17 +35,9 @@ from oeg_ros.core.model import Step, atom_text, read_plan
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.protocol.events import NS, EventType
 from oeg_ros.protocol.plansys2 import Item, Status
+from oeg_ros.ros import plansys2 as ps2  # PlanSys2's topic names and QoS: ps2.EXECUTING_PLAN, ...
 from oeg_ros.ros.common import JsonNode, main_for, run_mission
-from oeg_ros.ros.plansys2 import (
-    ACTION_EXECUTION_INFO,
-    ACTION_EXECUTION_INFO_QOS,
-    EXECUTING_PLAN,
-    EXECUTING_PLAN_QOS,
-    EXECUTION_TRACE,
-    EXECUTION_TRACE_QOS,
-    msg_types,
-    trace_type,
-)
+from oeg_ros.ros.plansys2 import msg_types, trace_type
 
 LATE_S = 0.5  # a start this much later than the plan (as already shifted) shifts the rest of it
 
@@ -80,11 +72,11 @@ class SimulatedPlansys2Executor(JsonNode):
         # PlanSys2 runs whatever valid plan its planner found: optimal or not.
         self.steps, _ = api.robot_plan(self.oracle, self.robot, given, allow_suboptimal=True)
         self.Plan, self.PlanItem, self.Info = msg_types()
-        self.pub_plan = self.create_publisher(self.Plan, EXECUTING_PLAN, EXECUTING_PLAN_QOS)
-        self.pub_info = self.create_publisher(self.Info, ACTION_EXECUTION_INFO, ACTION_EXECUTION_INFO_QOS)
+        self.pub_plan = self.create_publisher(self.Plan, ps2.EXECUTING_PLAN, ps2.EXECUTING_PLAN_QOS)
+        self.pub_info = self.create_publisher(self.Info, ps2.ACTION_EXECUTION_INFO, ps2.ACTION_EXECUTION_INFO_QOS)
         self.Event: Any = trace_type() if par["trace"] else None
         self.pub_trace = None if self.Event is None else \
-            self.create_publisher(self.Event, EXECUTION_TRACE, EXECUTION_TRACE_QOS)
+            self.create_publisher(self.Event, ps2.EXECUTION_TRACE, ps2.EXECUTION_TRACE_QOS)
         self.create_timer(1.0, self._publish_infos)  # PlanSys2's executor reports once a second
 
     def activate(self) -> None:
