@@ -47,6 +47,7 @@ mock_human:
     transcript: false           # print what the person experiences on stdout (oeg demo sets it)
     explanation_wait_s: 10.0    # longest wait for an explanation overtaken by its step
     follow_run: ""              # executor run to follow; "": the first plan's; "*": any
+    phrases: auto               # words for PlanSys2's steps in the transcript (as the explainer's)
     autostart: true
     source: oeg                 # oeg (rover_executor's topics) or plansys2 (PlanSys2's executor's)
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from aiohttp import WSMsgType, web
 
 from oeg_ros.core.errors import UsageError
 from oeg_ros.human.guard import Guard, RateLimiter
+from oeg_ros.human.serving import ThreadedSite
 from oeg_ros.protocol import messages
 
 ASSETS = Path(__file__).resolve().parent / "display_assets"
@@ -41,56 +41,35 @@ Snapshot = Callable[[], dict[str, Any]]
 Question = Callable[[dict[str, Any]], None]
 
 
-class DisplayServer:
+class DisplayServer(ThreadedSite):
     """Serve the display on ``host:port`` and push events to every connected browser."""
+
+    what = "display"
 
     def __init__(self, host: str, port: int, snapshot: Snapshot, on_question: Question,
                  assets: Path = ASSETS, allowed_hosts: str | tuple[str, ...] = (), token: str | None = None,
                  questions_per_s: float = QUESTIONS_PER_S) -> None:
-        self.host, self.port = host, port
-        self.guard = Guard(host, port, allowed_hosts, token)
+        super().__init__(host, port, Guard(host, port, allowed_hosts, token), "display-web")
         self.limiter = RateLimiter(questions_per_s, QUESTION_BURST)
         self.snapshot, self.on_question = snapshot, on_question
         self.assets = assets
-        self.loop = asyncio.new_event_loop()
         self.clients: set[asyncio.Queue[dict[str, Any] | None]] = set()
         self.questions = 0
         self.rejected = 0
-        self._runner: web.AppRunner | None = None
-        self._thread = threading.Thread(target=self.loop.run_forever, name="display-web", daemon=True)
-
-    @property
-    def url(self) -> str:
-        """The page's URL, with its token when one is needed."""
-        return self.guard.url()
 
     def start(self) -> str:
         """Bind and serve; return the page's URL. UsageError when the address cannot be bound."""
         if not (self.assets / "index.html").is_file():
             raise UsageError(f"display assets not found in {self.assets}")
-        self._thread.start()
-        try:
-            asyncio.run_coroutine_threadsafe(self._start(), self.loop).result(timeout=30)
-        except OSError as err:
-            self.stop()
-            raise UsageError(f"display cannot listen on {self.host}:{self.port}: {err.strerror or err}") from None
-        return self.url
+        return super().start()
 
-    async def _start(self) -> None:
+    def app(self) -> web.Application:
         app = web.Application(middlewares=[self.guard.middleware])
         app.router.add_get("/", self._index)
         app.router.add_get("/state", self._state)
         app.router.add_get("/ws", self._ws)
         app.router.add_static("/assets/", self.assets, show_index=False)
-        self._runner = web.AppRunner(app, access_log=None, shutdown_timeout=2.0)
-        await self._runner.setup()
-        site = web.TCPSite(self._runner, self.host, self.port)
-        await site.start()
-        if self.port == 0:  # an ephemeral port (tests): report the one the system chose
-            server = getattr(site, "_server", None)
-            if server is not None and server.sockets:
-                self.port = server.sockets[0].getsockname()[1]
-        self.guard.bind(self.port)
+        return app
 
     def push(self, events: list[dict[str, Any]]) -> None:
         """Send events to every browser (thread-safe, never blocks)."""
@@ -106,18 +85,9 @@ class DisplayServer:
             for ev in events:
                 q.put_nowait(ev)
 
-    def stop(self) -> None:
-        if self.loop.is_running():
-            # Close every page's socket first, so the runner's cleanup has no handler left to wait for.
-            self.loop.call_soon_threadsafe(self._close_all)
-            if self._runner is not None:
-                fut = asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self.loop)
-                try:
-                    fut.result(timeout=5)
-                except Exception:  # noqa: BLE001 - shutting down anyway
-                    pass
-            self.loop.call_soon_threadsafe(self.loop.stop)
-            self._thread.join(timeout=5)
+    def before_stop(self) -> None:
+        # Close every page's socket first, so the runner's cleanup has no handler left to wait for.
+        self.loop.call_soon_threadsafe(self._close_all)
 
     def _close_all(self) -> None:
         for q in list(self.clients):

@@ -15,6 +15,7 @@ from typing import Any
 
 from oeg_ros import api
 from oeg_ros.core.errors import PlannerError
+from oeg_ros.core.narration import Narrator
 from oeg_ros.core.oracle import Oracle
 from oeg_ros.human.observer import Observer, prediction_line, summary_line
 from oeg_ros.protocol import messages
@@ -45,6 +46,8 @@ class MockHuman(JsonNode):
         self.explanation_wait = par["explanation_wait_s"]
         self.source = par["source"]
         robot, human = api.load_pair(rd, rp, hd, hp or None)
+        # PlanSys2's plan carries no words: the transcript says its steps with the robot's narrator.
+        self.narrator = Narrator(robot, api.phrases_for(rd, par["phrases"]))
         # PlanSys2's plans need not be optimal in M^R: judge them with the robot's regrets.
         self.observer = Observer(human, self._given_oracle or api.make_oracle(planner, timeout), mode, follow,
                                  robot=robot if self.source == "plansys2" else None)

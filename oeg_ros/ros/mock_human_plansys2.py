@@ -17,6 +17,7 @@ from typing import Any, Protocol
 
 from oeg_ros.core.errors import OegError
 from oeg_ros.core.model import Step
+from oeg_ros.core.narration import Narrator
 from oeg_ros.human.observer import Observer
 from oeg_ros.protocol import messages
 from oeg_ros.protocol.plansys2 import Event, Follower, Item
@@ -34,6 +35,7 @@ class Watcher(Protocol):
     observer: Observer
     worker: Worker | None
     explanation_wait: float
+    narrator: Narrator
 
     def guard(self, topic: str, fn: Callable[..., None], *args: Any) -> None: ...
     def create_subscription(self, *args: Any, **kwargs: Any) -> Any: ...
@@ -77,7 +79,8 @@ class Plansys2Watch:
         # Only the newest plan's steps are kept: memory stays bounded over many replans.
         self.steps = {new.plan_id: new.steps}
         self._prune()
-        self._worker().put("/plan", self.node._plan, messages.plan_payload(new.plan_id, new.steps, cost, new.prefix))
+        self._worker().put("/plan", self.node._plan, messages.plan_payload(new.plan_id, new.steps, cost, new.prefix,
+                                                                   words=self.node.narrator.action_phrase))
 
     def on_info(self, msg: Any) -> None:
         self.node.guard(ps2.ACTION_EXECUTION_INFO, self._report, *report_of(msg))

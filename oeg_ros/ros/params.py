@@ -100,9 +100,10 @@ PARAMS: tuple[ParamSpec, ...] = (
     P("explicability", MODES[0], "when a step is explicable (docs/semantics.md)", HUMANS, choices=MODES),
     # -- the explainers -------------------------------------------------------------------------------------
     P("strategy", "oeg", f"explanation strategy: {', '.join(NODE_STRATEGIES)}", EXPLAINERS),
-    P("phrases", "auto", "YAML narration phrases (the explanations' words, and the steps' words on /plan); auto: "
+    P("phrases", "auto", "YAML narration phrases (the explanations' words, the steps' words on /plan, and the "
+      "mock human's words for PlanSys2's steps); auto: "
       "the demo's on the demo robot model, else the lexicon inferred from the domain; empty: the inferred lexicon",
-      (*EXPLAINERS, EXECUTOR)),
+      (*EXPLAINERS, EXECUTOR, HUMAN)),
     P("follow_run", "", "executor run to follow (the run id of its plan_ids); empty: the run of the first plan "
       "adopted; '*': any run, the latest plan takes over", (EXPLAINER, HUMAN)),
     P("timeline_file", "", "append the scan's work intervals as JSON lines (empty: off; oeg demo --timeline "

@@ -24,9 +24,7 @@ rules), and each participant's answers a :class:`RateLimiter`.
 
 from __future__ import annotations
 
-import asyncio
 import json
-import threading
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +32,7 @@ from aiohttp import web
 
 from oeg_ros.core.errors import UsageError
 from oeg_ros.human.guard import Guard, RateLimiter
+from oeg_ros.human.serving import ThreadedSite
 from oeg_ros.human.study.config import TLX, TLX_ITEMS, TLX_STEP, Study
 from oeg_ros.human.study.scenario import Scenario
 from oeg_ros.human.study.store import AlreadyAnswered, Answer, Participant, Store, StudyFull
@@ -219,45 +218,14 @@ class StudyApp:
         return web.json_response({"code": p.code, "steps": self.scenario.steps, "phase": "done"})
 
 
-class StudyServer:
+class StudyServer(ThreadedSite):
     """Serve a :class:`StudyApp` on ``host:port`` from a thread of its own (the CLI and the tests)."""
 
+    what = "the study"
+
     def __init__(self, handlers: StudyApp, host: str, port: int) -> None:
-        self.handlers, self.host, self.port = handlers, host, port
-        self.loop = asyncio.new_event_loop()
-        self._runner: web.AppRunner | None = None
-        self._thread = threading.Thread(target=self.loop.run_forever, name="study-web", daemon=True)
+        super().__init__(host, port, handlers.guard, "study-web")
+        self.handlers = handlers
 
-    @property
-    def url(self) -> str:
-        return self.handlers.guard.url()
-
-    def start(self) -> str:
-        """Bind and serve; return the URL to give participants. UsageError when the address cannot be bound."""
-        self._thread.start()
-        try:
-            asyncio.run_coroutine_threadsafe(self._start(), self.loop).result(timeout=30)
-        except OSError as err:
-            self.stop()
-            raise UsageError(f"the study cannot listen on {self.host}:{self.port}: {err.strerror or err}") from None
-        return self.url
-
-    async def _start(self) -> None:
-        self._runner = web.AppRunner(self.handlers.app(), access_log=None, shutdown_timeout=2.0)
-        await self._runner.setup()
-        site = web.TCPSite(self._runner, self.host, self.port)
-        await site.start()
-        server = getattr(site, "_server", None)
-        if self.port == 0 and server is not None and server.sockets:
-            self.port = server.sockets[0].getsockname()[1]
-        self.handlers.guard.bind(self.port)
-
-    def stop(self) -> None:
-        if self.loop.is_running():
-            if self._runner is not None:
-                try:
-                    asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self.loop).result(timeout=5)
-                except Exception:  # noqa: BLE001 - shutting down anyway
-                    pass
-            self.loop.call_soon_threadsafe(self.loop.stop)
-            self._thread.join(timeout=5)
+    def app(self) -> web.Application:
+        return self.handlers.app()
