@@ -23,7 +23,7 @@ from oeg_ros import api
 from oeg_ros.core.features import Change, Feature, Kind, gamma
 from oeg_ros.core.grammar import Form, split_compound, transform
 from oeg_ros.core.lexicon import infer, predicate_comments
-from oeg_ros.core.model import Model, Step
+from oeg_ros.core.model import Model, Step, is_subtype
 from oeg_ros.core.narration import Narrator, Phrases
 
 DATA = Path(__file__).resolve().parent / "data" / "ipc"
@@ -42,20 +42,10 @@ def model(name: str) -> Model:
 
 def _objects_for(m: Model, types: list[str], typing: list[list[str]]) -> list[str]:
     """Distinct objects (where there are enough) of the given types and typing predicates."""
-    parents = dict(m.types)
-
-    def is_a(obj_type: str, want: str) -> bool:
-        t: str | None = obj_type
-        while t is not None:
-            if t == want:
-                return True
-            t = parents.get(t)
-        return want == "object"
-
     out: list[str] = []
     for want, preds in zip(types, typing):
-        fits = [o for o, t in m.objects if is_a(t, want) and all((p, o) in m.init for p in preds)]
-        fits = fits or [o for o, t in m.objects if is_a(t, want)]
+        fits = [o for o, t in m.objects if is_subtype(m, t, want) and all((p, o) in m.init for p in preds)]
+        fits = fits or [o for o, t in m.objects if is_subtype(m, t, want)]
         fresh = [o for o in fits if o not in out]
         out.append((fresh or fits)[0])
     return out

@@ -129,6 +129,44 @@ def test_planner_timeout_still_clears_each_step_with_a_fallback_flagged_on_diagn
     assert int(diag["timeouts"]) >= 1 and diag["_level"] == "1" and "fallback" in diag["_message"]
 
 
+def node_params(**kw: Any) -> list[Any]:
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+def tiny_run(oracle: Any, rec: Recorder, files: dict[str, str], strategy: str) -> list[Any]:
+    """Explainer (with ``strategy``), mock human and executor on the tiny scenario, brought up (3 s steps)."""
+    from oeg_ros.ros.executor import RoverExecutor
+    from oeg_ros.ros.explainer import Explainer
+    from oeg_ros.ros.mock_human import MockHuman
+
+    robot = {k: v for k, v in files.items() if k.startswith("robot_")}
+    nodes = [Explainer(oracle, context=rec.ctx, parameter_overrides=node_params(strategy=strategy, **files)),
+             MockHuman(oracle, context=rec.ctx, parameter_overrides=node_params(**files)),
+             RoverExecutor(oracle, context=rec.ctx, parameter_overrides=node_params(
+                 step_duration_s=3.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S, **robot))]
+    for n in nodes:
+        rec.executor.add_node(n)
+    for n in nodes:
+        n.bring_up()
+    return nodes
+
+
+def ask_why_not_send_from_w1(rec: Recorder) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Once step 0 runs, ask why not send the image from w1 before step 3; return the plan and the answer."""
+    from oeg_ros.protocol import messages
+
+    rec.spin_until(lambda: bool(rec.of("/plan_step", status="EXECUTING")), RUN_TIMEOUT_S, "step 0 running")
+    plan = rec.of("/plan")[0]
+    question = {"plan_id": plan["plan_id"], "step": 3, "kind": "why_not",
+                "foil": {"action": "communicate", "args": ["rover0", "w1", "w1"]}}
+    rec.publish("/human/question", messages.encode("human_question", question))
+    rec.spin_until(lambda: bool(rec.of("/explanation", kind="answer")), RUN_TIMEOUT_S, "the answer")
+    (answer,) = rec.of("/explanation", kind="answer")
+    return plan, answer
+
+
 def test_a_why_not_answer_that_tells_a_difference_is_learned_and_the_step_it_explains_no_longer_surprises(
     oracle: Any, tmp_path: Path
 ) -> None:
@@ -139,37 +177,14 @@ def test_a_why_not_answer_that_tells_a_difference_is_learned_and_the_step_it_exp
     answer tells that difference; the mock human learns it, and driving
     back to the base at step 3 surprises no more.
     """
-    from rclpy.parameter import Parameter
 
-    from oeg_ros.protocol import messages
-    from oeg_ros.ros.executor import RoverExecutor
-    from oeg_ros.ros.explainer import Explainer
-    from oeg_ros.ros.mock_human import MockHuman
 
     files = write_tiny(tmp_path)
     rec = Recorder(domain_id())
-
-    def params(**kw: Any) -> list[Parameter]:
-        return [Parameter(k, value=v) for k, v in kw.items()]
-
-    robot = {k: v for k, v in files.items() if k.startswith("robot_")}
-    nodes = [Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy="none", **files)),
-             MockHuman(oracle, context=rec.ctx, parameter_overrides=params(**files)),
-             RoverExecutor(oracle, context=rec.ctx, parameter_overrides=params(
-                 step_duration_s=3.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S, **robot))]
+    nodes = tiny_run(oracle, rec, files, "none")
     try:
-        for n in nodes:
-            rec.executor.add_node(n)
-        for n in nodes:
-            n.bring_up()
-        rec.spin_until(lambda: bool(rec.of("/plan_step", status="EXECUTING")), RUN_TIMEOUT_S, "step 0 running")
-        plan = rec.of("/plan")[0]
+        plan, answer = ask_why_not_send_from_w1(rec)
         assert [s["action"] for s in plan["steps"]][3:] == ["move", "communicate"]
-        question = {"plan_id": plan["plan_id"], "step": 3, "kind": "why_not",
-                    "foil": {"action": "communicate", "args": ["rover0", "w1", "w1"]}}
-        rec.publish("/human/question", messages.encode("human_question", question))
-        rec.spin_until(lambda: bool(rec.of("/explanation", kind="answer")), RUN_TIMEOUT_S, "the answer")
-        (answer,) = rec.of("/explanation", kind="answer")
         assert answer["answer"] == "impossible" and answer["result"]["unmet"] == ["(base w1)"]
         assert answer["told"] == [{"kind": "precondition", "action": "communicate", "atom": "(base ?b)",
                                    "change": "add"}]
@@ -197,37 +212,17 @@ def test_an_explainer_restarted_after_a_why_not_does_not_tell_its_difference_aga
     person was told, so step 3 comes with no explanation, and the mock human
     (who learned it from the answer) is still never surprised.
     """
-    from rclpy.parameter import Parameter
 
     from oeg_ros.protocol import messages
-    from oeg_ros.ros.executor import RoverExecutor
     from oeg_ros.ros.explainer import Explainer
-    from oeg_ros.ros.mock_human import MockHuman
 
     files = write_tiny(tmp_path)
     rec = Recorder(domain_id())
-
-    def params(**kw: Any) -> list[Parameter]:
-        return [Parameter(k, value=v) for k, v in kw.items()]
-
     base = {"kind": "precondition", "action": "communicate", "atom": "(base ?b)", "change": "add"}
-    robot = {k: v for k, v in files.items() if k.startswith("robot_")}
-    first = Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy="oeg", **files))
-    nodes = [first, MockHuman(oracle, context=rec.ctx, parameter_overrides=params(**files)),
-             RoverExecutor(oracle, context=rec.ctx, parameter_overrides=params(
-                 step_duration_s=3.0, min_subscribers=3, clearance_timeout_s=RUN_TIMEOUT_S, **robot))]
+    nodes = tiny_run(oracle, rec, files, "oeg")
+    first = nodes[0]
     try:
-        for n in nodes:
-            rec.executor.add_node(n)
-        for n in nodes:
-            n.bring_up()
-        rec.spin_until(lambda: bool(rec.of("/plan_step", status="EXECUTING")), RUN_TIMEOUT_S, "step 0 running")
-        plan = rec.of("/plan")[0]
-        question = {"plan_id": plan["plan_id"], "step": 3, "kind": "why_not",
-                    "foil": {"action": "communicate", "args": ["rover0", "w1", "w1"]}}
-        rec.publish("/human/question", messages.encode("human_question", question))
-        rec.spin_until(lambda: bool(rec.of("/explanation", kind="answer")), RUN_TIMEOUT_S, "the answer")
-        (answer,) = rec.of("/explanation", kind="answer")
+        plan, answer = ask_why_not_send_from_w1(rec)
         assert answer["told"] == [base]
         asked = len(rec.events)
         # The next announcement comes a step later: by then the executor has long taken the answer in.
@@ -240,7 +235,7 @@ def test_an_explainer_restarted_after_a_why_not_does_not_tell_its_difference_aga
         restarted_at = len(rec.events)
         started = {p["step"]["index"] for p in rec.of("/plan_step", status="EXECUTING")}
         assert 3 not in started, "the restart must come before the step the answer explained"
-        again = Explainer(oracle, context=rec.ctx, parameter_overrides=params(strategy="oeg", **files))
+        again = Explainer(oracle, context=rec.ctx, parameter_overrides=node_params(strategy="oeg", **files))
         nodes.append(again)
         rec.executor.add_node(again)
         again.bring_up()

@@ -317,16 +317,17 @@ def check_steps(model: Model, plan: Sequence[Step]) -> None:
         if unknown:
             raise PlanError(f"plan step {i} {step.text()}: unknown object(s) {', '.join(unknown)}")
         for (param, typ), arg in zip(schema.params, step.args):
-            if not _is_subtype(model, typ_of[arg], typ):
+            if not is_subtype(model, typ_of[arg], typ):
                 raise PlanError(f"plan step {i} {step.text()}: {arg} is a {typ_of[arg]}, {param} must be a {typ}")
 
 
 def objects_of_type(model: Model, typ: str) -> tuple[str, ...]:
     """Return the objects of ``model`` whose type is ``typ`` or a subtype of it, in declaration order."""
-    return tuple(o for o, t in model.objects if _is_subtype(model, t, typ))
+    return tuple(o for o, t in model.objects if is_subtype(model, t, typ))
 
 
-def _is_subtype(model: Model, sub: str, sup: str) -> bool:
+def is_subtype(model: Model, sub: str, sup: str) -> bool:
+    """Tell whether type ``sub`` is ``sup`` or below it in the model's type hierarchy (everything is an object)."""
     parents = dict(model.types)
     seen: str | None = sub
     while seen is not None:
@@ -395,7 +396,7 @@ def repair(model: Model, plan: Sequence[Step], start: State, limit: int = 2000) 
             for j in free:
                 typ = schema.params[j][1]
                 if typ not in objects_of:
-                    objects_of[typ] = [o for o, t in model.objects if _is_subtype(model, t, typ)]
+                    objects_of[typ] = [o for o, t in model.objects if is_subtype(model, t, typ)]
                 domains.append(objects_of[typ])
             found = None
             for n, combo in enumerate(itertools.product(*domains)):
