@@ -35,6 +35,15 @@ def serialized(text: str) -> bytes:
     return bytes(serialize_message(String(data=text)))
 
 
+def publish_times(path: Path) -> list[int]:
+    """The publish_time of each message of the JSON topics, in file order (as recording.read yields them)."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as fh:
+        return [m.publish_time for _, ch, m in make_reader(fh).iter_messages(log_time_order=False)
+                if ch.topic in messages.TOPICS]
+
+
 def read_with_rosbags(path: Path) -> list[tuple[str, str, Any]]:
     """Return (topic, type, message) in log-time order, decoded by rosbags alone."""
     from rosbags.highlevel import AnyReader
@@ -177,10 +186,13 @@ def test_a_recorded_demo_reads_back_with_rosbags_and_replays_as_it_was_printed(t
     plan_id = payloads[0][1]["plan_id"]
     steps = [(p["step"]["index"], p["status"]) for t, p in payloads if t == "/plan_step" and p["status"] != "PENDING"]
     assert steps == [(i, s) for i in range(6) for s in ("EXECUTING", "SUCCEEDED")]
-    running = [i for i, (t, p) in enumerate(payloads) if t == "/plan_step" and p["status"] == "EXECUTING"]
-    said = [(i, p["step"]["index"]) for i, (t, p) in enumerate(payloads) if t == "/explanation"]
+    # "Before its step" by the publishers' clocks (the MCAP publish_time is each message's source
+    # timestamp): the recorder may take two topics' messages out of order, as the test recorder may.
+    sent = publish_times(out)
+    running = [sent[i] for i, (t, p) in enumerate(payloads) if t == "/plan_step" and p["status"] == "EXECUTING"]
+    said = [(sent[i], p["step"]["index"]) for i, (t, p) in enumerate(payloads) if t == "/explanation"]
     assert len(said) == 2  # calibrating and driving back to the base surprise this human
-    assert all(i < running[k] for i, k in said)
+    assert all(when < running[k] for when, k in said)
     feedback = [p for t, p in payloads if t == "/human/feedback"]
     assert [p["kind"] for p in feedback] == ["verdict"] * 6 + ["summary"]
     assert all(p["plan_id"] == plan_id for p in feedback)
